@@ -1,0 +1,162 @@
+"""Rigid-body terms of the arm from Pinocchio: forward kinematics, Jacobians, M, C dq, g.
+
+Everything here is a function of the joint state (q, dq) alone, the robot's own proprioception, so
+controllers and strategies may use it freely. :class:`Dynamics` owns one ``pinocchio.Data`` and says
+which algorithms each call runs.
+
+Frames: world {W} at the robot base; {P} at the centre of the peg's end face (frame ``peg_tip``).
+Jacobians are ``LOCAL_WORLD_ALIGNED``: they map dq to the twist (v, omega) of a frame's origin,
+expressed in {W}.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+
+from peg_search.errors import PegSearchError
+from peg_search.model import PEG_TIP_FRAME
+
+__all__ = ["Dynamics", "PegKinematics", "rim_point_jacobian", "skew"]
+
+_WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+class PegKinematics(NamedTuple):
+    """Pose, twist and Jacobian of {P} at one joint state, all in {W}.
+
+    Attributes:
+        position_peg_in_world: Origin of {P} [m], shape (3,).
+        rotation_peg_to_world: Rotation matrix of {P} in {W}, shape (3, 3).
+        twist_peg_in_world: (v [m/s], omega [rad/s]) of {P}, shape (6,).
+        jacobian_peg_in_world: Jacobian of {P}, shape (6, 7) [m/rad, -].
+        nonlinear_torque: C(q, dq) dq + g(q) [N m], shape (7,).
+    """
+
+    position_peg_in_world: np.ndarray
+    rotation_peg_to_world: np.ndarray
+    twist_peg_in_world: np.ndarray
+    jacobian_peg_in_world: np.ndarray
+    nonlinear_torque: np.ndarray
+
+
+def skew(v: np.ndarray) -> np.ndarray:
+    """The matrix [v]x with [v]x w = v x w."""
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def rim_point_jacobian(jacobian_peg_in_world: np.ndarray, offset_in_world: np.ndarray) -> np.ndarray:
+    """Jacobian of a point rigidly attached to the peg, from the Jacobian of {P}.
+
+    .. math::
+
+        J_a = \\begin{bmatrix} J_{P,v} - [r]_\\times J_{P,\\omega} \\\\ J_{P,\\omega} \\end{bmatrix},
+        \\qquad r = {}^W p^a - {}^W p^P
+
+    Args:
+        jacobian_peg_in_world: Jacobian of {P} (LOCAL_WORLD_ALIGNED), shape (6, n).
+        offset_in_world: r, from {P} to the point, in {W} [m].
+    """
+    j = jacobian_peg_in_world.copy()
+    j[:3] -= skew(offset_in_world) @ jacobian_peg_in_world[3:]
+    return j
+
+
+class Dynamics:
+    """Pinocchio's kinematics and dynamics of the arm with the peg.
+
+    Args:
+        model: Pinocchio model from :func:`peg_search.model.load_scene`.
+    """
+
+    def __init__(self, model: pin.Model) -> None:
+        self.model = model
+        self.data = model.createData()
+        if not model.existFrame(PEG_TIP_FRAME):
+            raise PegSearchError(f"Pinocchio model has no frame {PEG_TIP_FRAME!r}")
+        self.peg_frame_id = model.getFrameId(PEG_TIP_FRAME)
+        self._jacobian = np.zeros((6, model.nv))
+
+    def peg_kinematics(self, q: np.ndarray, dq: np.ndarray) -> PegKinematics:
+        """{P}'s pose, twist and Jacobian, and C dq + g, at (q, dq).
+
+        Runs ``computeJointJacobians`` (which includes forward kinematics), ``updateFramePlacement``
+        for {P}, ``getFrameJacobian`` and ``nonLinearEffects`` (RNEA with zero acceleration).
+        """
+        model, data = self.model, self.data
+        pin.computeJointJacobians(model, data, q)
+        placement = pin.updateFramePlacement(model, data, self.peg_frame_id)
+        jacobian = pin.getFrameJacobian(model, data, self.peg_frame_id, _WORLD_ALIGNED)
+        nle = pin.nonLinearEffects(model, data, q, dq)
+        return PegKinematics(
+            placement.translation.copy(),
+            placement.rotation.copy(),
+            jacobian @ dq,
+            jacobian,
+            nle.copy(),
+        )
+
+    def peg_pose(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Forward kinematics of {P}: (position in {W} [m], rotation {P} to {W})."""
+        pin.framesForwardKinematics(self.model, self.data, q)
+        placement = self.data.oMf[self.peg_frame_id]
+        return placement.translation.copy(), placement.rotation.copy()
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """M(q) with armature [kg m^2], shape (7, 7), both triangles filled."""
+        m = pin.crba(self.model, self.data, q)
+        return np.triu(m) + np.triu(m, 1).T
+
+    def nonlinear_torque(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """C(q, dq) dq + g(q) [N m]."""
+        return pin.nonLinearEffects(self.model, self.data, q, dq).copy()
+
+    def gravity_torque(self, q: np.ndarray) -> np.ndarray:
+        """g(q) [N m]."""
+        return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
+
+    def peg_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """Jacobian of {P} in {W} (LOCAL_WORLD_ALIGNED), shape (6, 7)."""
+        return pin.computeFrameJacobian(self.model, self.data, q, self.peg_frame_id, _WORLD_ALIGNED).copy()
+
+    def solve_ik(
+        self,
+        position_peg_in_world: np.ndarray,
+        rotation_peg_to_world: np.ndarray,
+        q_init: np.ndarray,
+        tolerance: float = 1e-9,
+        max_iterations: int = 200,
+    ) -> np.ndarray:
+        """Joint positions that put {P} at a pose, by damped least squares from ``q_init``.
+
+        .. math::
+
+            \\Delta q = J^T (J J^T + \\lambda^2 I)^{-1}
+            \\begin{bmatrix} p^* - p(q) \\\\ \\log(R^* R(q)^T) \\end{bmatrix}
+
+        Args:
+            position_peg_in_world: Target origin of {P} in {W} [m].
+            rotation_peg_to_world: Target rotation of {P} in {W}.
+            q_init: Start of the iteration [rad].
+            tolerance: Stop when the pose error norm is below this [m, rad].
+            max_iterations: Give up after this many steps.
+
+        Raises:
+            PegSearchError: No solution within ``max_iterations``.
+        """
+        q = np.array(q_init, dtype=float)
+        lam2 = 1e-6
+        for _ in range(max_iterations):
+            position, rotation = self.peg_pose(q)
+            error = np.concatenate(
+                [position_peg_in_world - position, pin.log3(rotation_peg_to_world @ rotation.T)]
+            )
+            if np.linalg.norm(error) < tolerance:
+                return q
+            j = self.peg_jacobian(q)
+            q = q + j.T @ np.linalg.solve(j @ j.T + lam2 * np.eye(6), error)
+        raise PegSearchError(
+            f"inverse kinematics did not converge to {position_peg_in_world} (error {np.linalg.norm(error):.2e})"
+        )

@@ -1,0 +1,201 @@
+"""The 1 kHz Cartesian impedance law of the paper (Sec. V), with Pinocchio's dynamics terms.
+
+The 50 Hz supervisor sets a frozen :class:`Command`; :class:`ImpedanceController` turns it into
+joint torques every 1 ms from the robot's proprioception (q, dq) alone.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from peg_search.config import check_finite
+from peg_search.dynamics import Dynamics, skew
+from peg_search.errors import InvalidParameterError
+
+__all__ = [
+    "Command",
+    "ImpedanceController",
+    "ImpedanceGains",
+    "euler_rate_matrix",
+    "rpy_of",
+    "wrap_angle",
+]
+
+Vec3 = tuple[float, float, float]
+
+
+def _frozen_array(value: object, shape: tuple[int, ...], name: str) -> np.ndarray:
+    array = np.array(value, dtype=float)
+    if array.shape != shape or not np.all(np.isfinite(array)):
+        raise InvalidParameterError(name, value, f"finite numbers of shape {shape}")
+    array.setflags(write=False)
+    return array
+
+
+@dataclass(frozen=True)
+class ImpedanceGains:
+    """Diagonal impedance gains; the FSM picks a set per state.
+
+    Attributes:
+        stiffness_translation: K_p for the position of {P}, along {W}'s axes [N/m].
+        stiffness_rotation: K_p for the roll-pitch-yaw angles of {P} in {W} [N m/rad].
+        damping_translation: K_d for the linear velocity of {P}, along {W}'s axes [N s/m].
+        damping_rotation_in_tool: K_d for the angular velocity of {P}, about {P}'s own axes
+            [N m s/rad] (per tool axis: about the peg axis the arm has little inertia,
+            DESIGN.md section 3).
+        null_stiffness: K_p^null, posture stiffness of every joint [N m/rad].
+        null_damping: K_d^null, posture damping of every joint [N m s/rad].
+    """
+
+    stiffness_translation: Vec3 = (2000.0, 2000.0, 2000.0)
+    stiffness_rotation: Vec3 = (100.0, 100.0, 100.0)
+    damping_translation: Vec3 = (120.0, 120.0, 120.0)
+    damping_rotation_in_tool: Vec3 = (6.0, 6.0, 1.0)
+    null_stiffness: float = 5.0
+    null_damping: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in (
+            "stiffness_translation",
+            "stiffness_rotation",
+            "damping_translation",
+            "damping_rotation_in_tool",
+        ):
+            values = getattr(self, name)
+            if len(values) != 3 or any(check_finite(name, v) < 0.0 for v in values):
+                raise InvalidParameterError(name, values, "three finite numbers >= 0")
+        for name in ("null_stiffness", "null_damping"):
+            if check_finite(name, getattr(self, name)) < 0.0:
+                raise InvalidParameterError(name, getattr(self, name), "a finite number >= 0")
+
+    def replace(self, **changes: object) -> ImpedanceGains:
+        """A copy with some fields changed."""
+        values = {k: getattr(self, k) for k in self.__dataclass_fields__}
+        values.update(changes)
+        return ImpedanceGains(**values)  # type: ignore[arg-type]
+
+
+@dataclass(frozen=True)
+class Command:
+    """What the 50 Hz supervisor asks of the 1 kHz law; held until the next one.
+
+    Attributes:
+        position_d_in_world: x_d, desired origin of {P} in {W} [m].
+        rpy_d: Desired orientation of {P} in {W} as roll-pitch-yaw (R = Rz Ry Rx) [rad].
+        gains: K_p, K_d and the null-space gains.
+        twist_d_in_world: v_d, desired (v [m/s], omega [rad/s]) of {P} in {W}.
+        wrench_ff_in_world: F, feed-forward wrench (force [N], moment [N m]) in {W}, applied at {a}.
+        point_ff_in_peg: Origin of {a} in {P} [m] (a point on the rim for the tilt primitives).
+        q_null: q_0, the posture the null-space term pulls to [rad]; None keeps the law's default.
+    """
+
+    position_d_in_world: np.ndarray
+    rpy_d: np.ndarray
+    gains: ImpedanceGains = field(default_factory=ImpedanceGains)
+    twist_d_in_world: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    wrench_ff_in_world: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    point_ff_in_peg: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    q_null: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        for name, shape in (
+            ("position_d_in_world", (3,)),
+            ("rpy_d", (3,)),
+            ("twist_d_in_world", (6,)),
+            ("wrench_ff_in_world", (6,)),
+            ("point_ff_in_peg", (3,)),
+        ):
+            object.__setattr__(self, name, _frozen_array(getattr(self, name), shape, name))
+        if self.q_null is not None:
+            object.__setattr__(self, "q_null", _frozen_array(self.q_null, (7,), "q_null"))
+
+
+def wrap_angle(angle: np.ndarray) -> np.ndarray:
+    """Angles wrapped to [-pi, pi) [rad]."""
+    return (np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def rpy_of(rotation: np.ndarray) -> np.ndarray:
+    """Roll-pitch-yaw (R = Rz(yaw) Ry(pitch) Rx(roll)) of a rotation matrix [rad]."""
+    return np.asarray(pin.rpy.matrixToRpy(rotation))
+
+
+def euler_rate_matrix(rpy: np.ndarray) -> np.ndarray:
+    """T(phi): maps roll-pitch-yaw rates to the angular velocity in {W}, omega = T(phi) dphi/dt.
+
+    .. math::
+
+        T(\\varphi) = \\begin{bmatrix}
+            c_\\psi c_\\theta & -s_\\psi & 0 \\\\
+            s_\\psi c_\\theta & c_\\psi & 0 \\\\
+            -s_\\theta & 0 & 1 \\end{bmatrix},
+        \\qquad \\varphi = (\\phi, \\theta, \\psi)
+    """
+    _, pitch, yaw = rpy
+    cp, sp, cy, sy = np.cos(pitch), np.sin(pitch), np.cos(yaw), np.sin(yaw)
+    return np.array([[cy * cp, -sy, 0.0], [sy * cp, cy, 0.0], [-sp, 0.0, 1.0]])
+
+
+class ImpedanceController:
+    """The paper's Cartesian impedance law at {P} (Wang et al., Sec. V, the equation for tau_cmd).
+
+    .. math::
+
+        \\tau = g(q) + C(q,\\dot q)\\dot q + J_a^T(q) F
+            + J_P^T(q)\\left[A^{-T}(\\varphi) K_p (x_d - x_p) + K_d (v_d - v_p)\\right]
+            + (I - J_P^\\dagger J_P)\\left[K_p^{null}(q_0 - q) - K_d^{null}\\dot q\\right]
+
+    with :math:`x_p = ({}^W p^P, \\varphi_p)`, :math:`\\varphi` the roll-pitch-yaw angles of {P} in
+    {W}, :math:`A(\\varphi) = \\mathrm{diag}(I, T(\\varphi))` (:func:`euler_rate_matrix`), the angle
+    error wrapped to [-pi, pi), :math:`v_p = J_P \\dot q` in {W}, and :math:`J_a` the Jacobian of the
+    point {a} where the feed-forward wrench F acts. The paper prints the damping term as
+    :math:`-K_d(v_d - v_p)`; the sign that damps is :math:`+K_d(v_d - v_p)`, used here. The
+    rotational damping is diagonal in the tool frame {P}: :math:`K_{d,\\omega} = R\\,D\\,R^T`. The
+    torque is saturated at the joint limits. :math:`J_P^\\dagger = J_P^T (J_P J_P^T)^{-1}`.
+
+    Args:
+        dynamics: Pinocchio terms of the arm.
+        torque_limit: Symmetric joint torque limits [N m], shape (7,).
+        q_null: Default posture q_0 [rad], shape (7,).
+    """
+
+    def __init__(self, dynamics: Dynamics, torque_limit: np.ndarray, q_null: np.ndarray) -> None:
+        self.dynamics = dynamics
+        self.torque_limit = np.asarray(torque_limit, dtype=float).copy()
+        self.q_null = np.asarray(q_null, dtype=float).copy()
+        self._eye = np.eye(dynamics.model.nv)
+
+    def torque(self, q: np.ndarray, dq: np.ndarray, command: Command) -> np.ndarray:
+        """The commanded joint torque tau [N m] at (q, dq), saturated at the limits."""
+        kin = self.dynamics.peg_kinematics(q, dq)
+        gains = command.gains
+        rotation = kin.rotation_peg_to_world
+        rpy = rpy_of(rotation)
+        error_position = command.position_d_in_world - kin.position_peg_in_world
+        error_rpy = wrap_angle(command.rpy_d - rpy)
+        moment_stiffness = np.linalg.solve(
+            euler_rate_matrix(rpy).T, np.asarray(gains.stiffness_rotation) * error_rpy
+        )
+        twist_error = command.twist_d_in_world - kin.twist_peg_in_world
+        damping_rotation = rotation @ (np.asarray(gains.damping_rotation_in_tool)[:, None] * rotation.T)
+        wrench = np.concatenate(
+            [
+                np.asarray(gains.stiffness_translation) * error_position
+                + np.asarray(gains.damping_translation) * twist_error[:3],
+                moment_stiffness + damping_rotation @ twist_error[3:],
+            ]
+        )
+        jacobian = kin.jacobian_peg_in_world
+        # Feed-forward wrench F at {a}: J_a^T F = J_P^T [f; m + r x f], r from {P} to {a} in {W}.
+        force_ff = command.wrench_ff_in_world[:3]
+        offset = rotation @ command.point_ff_in_peg
+        wrench[:3] += force_ff
+        wrench[3:] += command.wrench_ff_in_world[3:] + skew(offset) @ force_ff
+        q_null = self.q_null if command.q_null is None else command.q_null
+        posture = gains.null_stiffness * (q_null - q) - gains.null_damping * dq
+        null_projector = self._eye - jacobian.T @ np.linalg.solve(jacobian @ jacobian.T, jacobian)
+        tau = kin.nonlinear_torque + jacobian.T @ wrench + null_projector @ posture
+        return np.clip(tau, -self.torque_limit, self.torque_limit)

@@ -1,0 +1,223 @@
+"""Loading the scene: one MJCF source of truth for MuJoCo and Pinocchio.
+
+:func:`load_scene` reads ``models/scene.xml`` (which includes ``models/iiwa14.xml``) into an
+``mujoco.MjSpec``, applies a :class:`~peg_search.config.SceneConfig` (peg and hole geometry,
+friction, damping, armature) and compiles it. The Pinocchio model is built from the same spec's XML,
+so both simulators see the same kinematics and inertia; ``tests/test_dynamics.py`` holds them
+together.
+
+``python -m peg_search.model --write`` regenerates the generated parts of the two model files from
+:mod:`peg_search.geometry` for the default configuration.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import sys
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+
+from peg_search.config import SceneConfig
+from peg_search.errors import ModelError
+from peg_search.geometry import peg_inertia, peg_vertices, plate_boxes
+
+__all__ = [
+    "ARM_JOINTS",
+    "DEFAULT_SCENE",
+    "MODELS_DIR",
+    "PEG_TIP_FRAME",
+    "Scene",
+    "load_scene",
+]
+
+#: Folder of the MJCF files; ``PEG_SEARCH_MODELS`` overrides it.
+MODELS_DIR = Path(os.environ.get("PEG_SEARCH_MODELS", Path(__file__).resolve().parent.parent / "models"))
+#: The default scene file.
+DEFAULT_SCENE = MODELS_DIR / "scene.xml"
+#: Names of the seven arm joints, base to flange.
+ARM_JOINTS = tuple(f"iiwa_joint_{i}" for i in range(1, 8))
+#: Name of the site (MuJoCo) and frame (Pinocchio) {P}: the centre of the peg's end face.
+PEG_TIP_FRAME = "peg_tip"
+#: Name of the site {H}: the centre of the hole's top (the simulator's truth, never the robot's).
+HOLE_FRAME = "hole_top"
+
+#: Contact parameters shared by the peg and the plate (DESIGN.md section 3).
+CONTACT_ATTRIBUTES = 'condim="3" solref="0.002 1" solimp="0.95 0.99 0.0005 0.5 2"'
+SOLREF = (0.002, 1.0)
+SOLIMP = (0.95, 0.99, 0.0005, 0.5, 2.0)
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A compiled scene: the MuJoCo model and the matching Pinocchio model.
+
+    Attributes:
+        config: The configuration it was built from.
+        mj_model: Compiled MuJoCo model (the simulator's world: arm, peg, plate).
+        pin_model: Pinocchio model of the arm with the peg merged into link 7 and a frame
+            ``peg_tip`` at {P}; its configuration is the 7 arm joints in :data:`ARM_JOINTS` order.
+        xml: The MJCF text both were built from.
+    """
+
+    config: SceneConfig
+    mj_model: mujoco.MjModel
+    pin_model: pin.Model
+    xml: str
+
+
+def _read_spec(path: Path) -> mujoco.MjSpec:
+    if not path.is_file():
+        raise ModelError(f"model file not found: {path}")
+    try:
+        return mujoco.MjSpec.from_file(str(path))
+    except Exception as exc:  # mujoco raises ValueError with the parser's message
+        raise ModelError(f"model file {path} could not be parsed: {exc}") from None
+
+
+def _apply_config(spec: mujoco.MjSpec, config: SceneConfig) -> None:
+    """Write ``config`` into ``spec``: peg mesh and inertia, plate boxes, friction, joints."""
+    try:
+        mesh = spec.mesh("peg")
+        peg = spec.body("peg")
+        tip = spec.site(PEG_TIP_FRAME)
+        hole = spec.body("hole")
+        peg_geom = spec.geom("peg")
+    except Exception as exc:
+        raise ModelError(f"the scene lacks a required element: {exc}") from None
+    if any(x is None for x in (mesh, peg, tip, hole, peg_geom)):
+        raise ModelError(
+            "the scene must define mesh 'peg', body 'peg', geom 'peg', site 'peg_tip' and body 'hole'"
+        )
+    mesh.uservert = peg_vertices(config).ravel()
+    com, inertia = peg_inertia(config)
+    peg.mass = config.peg_mass
+    peg.ipos = com
+    peg.inertia = inertia
+    peg.explicitinertial = True
+    tip.pos = (0.0, 0.0, config.peg_length)
+    peg_geom.friction = (config.friction, 0.005, 0.0001)
+    hole.pos = config.hole_position
+    for geom in list(hole.geoms):
+        spec.delete(geom)
+    for box in plate_boxes(config):
+        hole.add_geom(
+            name=box.name,
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            pos=box.pos,
+            quat=box.quat,
+            size=box.size,
+            friction=(config.friction, 0.005, 0.0001),
+            condim=3,
+            solref=SOLREF,
+            solimp=SOLIMP,
+            material="plate",
+        )
+    for name in ARM_JOINTS:
+        joint = spec.joint(name)
+        joint.damping = (config.joint_damping, 0.0, 0.0)  # 4.x: polynomial coefficients
+        joint.armature = config.armature
+
+
+def _pinocchio_model(xml: str) -> pin.Model:
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "scene.xml"
+        path.write_text(xml)
+        try:
+            model = pin.buildModelFromMJCF(str(path))
+        except Exception as exc:
+            raise ModelError(f"Pinocchio could not build the scene's MJCF: {exc}") from None
+    names = tuple(model.names[1:])
+    if names != ARM_JOINTS:
+        raise ModelError(f"Pinocchio model joints {names} differ from the arm's {ARM_JOINTS}")
+    if not model.existFrame(PEG_TIP_FRAME):
+        raise ModelError(f"Pinocchio model has no frame {PEG_TIP_FRAME!r}")
+    return model
+
+
+def load_scene(config: SceneConfig | None = None, path: Path | str | None = None) -> Scene:
+    """Load, configure and compile the scene for MuJoCo and Pinocchio.
+
+    Args:
+        config: Geometry and contact parameters; the defaults if None.
+        path: MJCF scene file; ``models/scene.xml`` if None.
+
+    Raises:
+        ModelError: The file is missing, malformed or lacks the peg, {P} or the hole.
+    """
+    config = config or SceneConfig()
+    spec = _read_spec(Path(path) if path is not None else DEFAULT_SCENE)
+    _apply_config(spec, config)
+    try:
+        mj_model = spec.compile()
+        xml = spec.to_xml()
+    except Exception as exc:
+        raise ModelError(f"the configured scene does not compile: {exc}") from None
+    return Scene(config, mj_model, _pinocchio_model(xml), xml)
+
+
+# --- regenerating the default model files -------------------------------------------------------
+
+
+def _fmt(values: object) -> str:
+    return " ".join(f"{float(v):.9g}" for v in np.asarray(values, dtype=float).ravel())
+
+
+def generated_blocks(config: SceneConfig) -> dict[str, list[str]]:
+    """The generated XML lines of the model files for ``config``, by block name."""
+    com, inertia = peg_inertia(config)
+    friction = f'friction="{config.friction:g} 0.005 0.0001"'
+    plate = [
+        f'<geom name="{b.name}" type="box" pos="{_fmt(b.pos)}" quat="{_fmt(b.quat)}" '
+        f'size="{_fmt(b.size)}" {friction} {CONTACT_ATTRIBUTES} material="plate"/>'
+        for b in plate_boxes(config)
+    ]
+    return {
+        "peg_mesh": [f'<mesh name="peg" vertex="{_fmt(peg_vertices(config))}"/>'],
+        "peg_body": [
+            f'<inertial pos="{_fmt(com)}" mass="{config.peg_mass:g}" diaginertia="{_fmt(inertia)}"/>',
+            f'<geom name="peg" type="mesh" mesh="peg" contype="1" conaffinity="1" group="0" '
+            f'{friction} {CONTACT_ATTRIBUTES} rgba="0.75 0.75 0.8 1"/>',
+            f'<site name="{PEG_TIP_FRAME}" pos="0 0 {config.peg_length:g}" size="0.002" rgba="1 0 0 1"/>',
+        ],
+        "plate": plate,
+    }
+
+
+def write_default_models(models_dir: Path = MODELS_DIR) -> None:
+    """Rewrite the generated blocks of ``iiwa14.xml`` and ``scene.xml`` for the default config."""
+    blocks = generated_blocks(SceneConfig())
+    for filename in ("iiwa14.xml", "scene.xml"):
+        path = models_dir / filename
+        text = path.read_text()
+        for name, lines in blocks.items():
+            pattern = re.compile(
+                rf"(?P<indent>[ ]*)<!-- BEGIN GENERATED {name}\b[^>]*-->\n.*?(?P=indent)<!-- END GENERATED {name} -->",
+                re.S,
+            )
+            match = pattern.search(text)
+            if match is None:
+                continue
+            indent = match.group("indent")
+            head = text[match.start() : text.index("\n", match.start()) + 1]
+            body = "".join(f"{indent}{line}\n" for line in lines)
+            text = (
+                text[: match.start()]
+                + head
+                + body
+                + f"{indent}<!-- END GENERATED {name} -->"
+                + text[match.end() :]
+            )
+        path.write_text(text)
+
+
+if __name__ == "__main__":  # pragma: no cover - maintenance entry point
+    if sys.argv[1:] == ["--write"]:
+        write_default_models()
+    else:
+        print("usage: python -m peg_search.model --write")

@@ -1,0 +1,71 @@
+"""What the robot senses: the proprioceptive observation type and optional sensor noise.
+
+This is the sensing boundary of the paper's claim (Sec. II): controllers and strategies see the
+joint positions q, velocities dq and external torques tau_ext, as the iiwa's encoders and joint
+torque sensors give them, and nothing else of the simulator. :class:`Observation` carries exactly
+these; :mod:`peg_search.sim` is the only code that fills it from MuJoCo.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from peg_search.config import check_finite
+from peg_search.errors import InvalidParameterError
+
+__all__ = ["Observation", "SensorNoise"]
+
+
+class Observation(NamedTuple):
+    """One proprioceptive reading. Arrays are read-only snapshots.
+
+    Attributes:
+        time: Time of the reading since the trial started [s].
+        q: Joint positions [rad], shape (7,).
+        dq: Joint velocities [rad/s], shape (7,).
+        tau_ext: Joint torques caused by contact, tau_ext = sum_i J_i^T w_i^ext [N m], shape (7,).
+    """
+
+    time: float
+    q: np.ndarray
+    dq: np.ndarray
+    tau_ext: np.ndarray
+
+
+@dataclass(frozen=True)
+class SensorNoise:
+    """Zero-mean Gaussian noise added to each reading; the default is none.
+
+    Attributes:
+        q_std: Standard deviation on each joint position [rad].
+        dq_std: Standard deviation on each joint velocity [rad/s].
+        tau_ext_std: Standard deviation on each external joint torque [N m].
+    """
+
+    q_std: float = 0.0
+    dq_std: float = 0.0
+    tau_ext_std: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("q_std", "dq_std", "tau_ext_std"):
+            if check_finite(name, getattr(self, name)) < 0.0:
+                raise InvalidParameterError(name, getattr(self, name), "a finite number >= 0")
+
+    @property
+    def active(self) -> bool:
+        """Whether any noise is added."""
+        return self.q_std > 0.0 or self.dq_std > 0.0 or self.tau_ext_std > 0.0
+
+    def corrupt(
+        self, q: np.ndarray, dq: np.ndarray, tau_ext: np.ndarray, rng: np.random.Generator
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The readings with noise added (new arrays)."""
+        n = q.shape[0]
+        return (
+            q + self.q_std * rng.standard_normal(n),
+            dq + self.dq_std * rng.standard_normal(n),
+            tau_ext + self.tau_ext_std * rng.standard_normal(n),
+        )
