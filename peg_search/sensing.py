@@ -16,7 +16,7 @@ import numpy as np
 from peg_search.config import check_finite
 from peg_search.errors import InvalidParameterError
 
-__all__ = ["Observation", "SensorNoise"]
+__all__ = ["Observation", "SensorNoise", "estimate_wrench"]
 
 
 class Observation(NamedTuple):
@@ -69,3 +69,20 @@ class SensorNoise:
             dq + self.dq_std * rng.standard_normal(n),
             tau_ext + self.tau_ext_std * rng.standard_normal(n),
         )
+
+
+def estimate_wrench(jacobian_in_world: np.ndarray, tau_ext: np.ndarray) -> np.ndarray:
+    """The external wrench at a frame that best explains tau_ext, from proprioception alone.
+
+    .. math::
+
+        \\hat F = (J J^T)^{-1} J \\tau_{ext} \\quad (\\tau_{ext} = J^T F)
+
+    Args:
+        jacobian_in_world: Jacobian of the frame in {W} (LOCAL_WORLD_ALIGNED), shape (6, 7).
+        tau_ext: External joint torques [N m], shape (7,).
+
+    Returns:
+        (force [N], moment [N m]) on the robot at the frame, in {W}.
+    """
+    return np.linalg.solve(jacobian_in_world @ jacobian_in_world.T, jacobian_in_world @ tau_ext)

@@ -1,0 +1,297 @@
+"""The 50 Hz finite-state machine of the paper (Sec. V, Fig. 3) over the impedance law.
+
+States: Approach -> search (the strategy's phases: Tilt and Move, or Spiral, ...) -> Insert ->
+Finish, with Fail on any failure and Reset (back to the start, then Approach) only while retries
+remain (default 0, as in the paper). Every transition reads only the proprioceptive observation
+(q, dq, tau_ext) through forward kinematics and the wrench that tau_ext implies.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import StrEnum
+
+import numpy as np
+
+from peg_search.config import check_finite, check_positive
+from peg_search.dynamics import Dynamics, PegKinematics
+from peg_search.errors import InvalidParameterError
+from peg_search.impedance import Command, ImpedanceGains
+from peg_search.rig import PEG_DOWN_RPY
+from peg_search.sensing import Observation, estimate_wrench
+from peg_search.strategies.base import SearchContext, SearchStrategy
+
+__all__ = ["FsmConfig", "InsertionFsm", "Outcome", "State"]
+
+
+class State(StrEnum):
+    """FSM states; the search phases come from the strategies."""
+
+    APPROACH = "Approach"
+    TILT = "Tilt"
+    MOVE = "Move"
+    SPIRAL = "Spiral"
+    LISSAJOUS = "Lissajous"
+    INSERT = "Insert"
+    FINISH = "Finish"
+    FAIL = "Fail"
+    RESET = "Reset"
+
+
+class Outcome(StrEnum):
+    """How a trial ended."""
+
+    SUCCESS = "success"
+    FAIL = "fail"
+    TIMEOUT = "timeout"
+    DIVERGED = "diverged"
+    ERROR = "error"
+
+
+#: Gains away from contact: stiff in every direction.
+FREE_GAINS = ImpedanceGains()
+#: Gains while pressing on the plate: no vertical stiffness (the feed-forward force presses).
+PRESS_GAINS = ImpedanceGains(stiffness_translation=(2000.0, 2000.0, 0.0))
+#: Gains while inserting: laterally compliant so that the hole's wall can centre the peg.
+INSERT_GAINS = ImpedanceGains(
+    stiffness_translation=(300.0, 300.0, 0.0), damping_translation=(60.0, 60.0, 120.0)
+)
+
+
+@dataclass(frozen=True)
+class FsmConfig:
+    """Parameters of the FSM's own states (the search's are the strategy's).
+
+    Attributes:
+        approach_speed: Descent speed of x_d in Approach [m/s].
+        contact_force: Upward force at {P}, estimated from tau_ext, that counts as contact [N].
+        press_force: Downward force held on the plate while searching (paper: 5 N) [N].
+        settle_time: Time pressing after contact before the search starts [s].
+        drop_depth: o_i: {P} this far below the contact height means the peg dropped into the hole
+            [m].
+        max_approach_depth: Fail if {P} goes this far below the estimated hole top without contact
+            and without a drop being possible [m].
+        insert_force: Downward force during Insert [N].
+        insert_margin: Fully inserted means {P} within this of the nominal hole depth [m].
+        insert_timeout: Fail if Insert lasts longer than this [s].
+        retries: Resets allowed after a failure (paper: 0) [-].
+        reset_time: Time to lift back to the start in Reset [s].
+        free_gains: Impedance gains away from contact.
+        press_gains: Impedance gains while pressing on the plate.
+        insert_gains: Impedance gains during Insert.
+    """
+
+    approach_speed: float = 0.01
+    contact_force: float = 2.0
+    press_force: float = 5.0
+    settle_time: float = 0.5
+    drop_depth: float = 0.0015
+    max_approach_depth: float = 0.01
+    insert_force: float = 10.0
+    insert_margin: float = 0.002
+    insert_timeout: float = 5.0
+    retries: int = 0
+    reset_time: float = 1.5
+    free_gains: ImpedanceGains = field(default=FREE_GAINS)
+    press_gains: ImpedanceGains = field(default=PRESS_GAINS)
+    insert_gains: ImpedanceGains = field(default=INSERT_GAINS)
+
+    def __post_init__(self) -> None:
+        for name in ("approach_speed", "contact_force", "press_force", "drop_depth", "insert_force"):
+            check_positive(name, getattr(self, name))
+        for name in ("settle_time", "max_approach_depth", "insert_margin", "insert_timeout", "reset_time"):
+            if check_finite(name, getattr(self, name)) < 0.0:
+                raise InvalidParameterError(name, getattr(self, name), "a finite number >= 0")
+        if not isinstance(self.retries, int) or self.retries < 0:
+            raise InvalidParameterError("retries", self.retries, "an integer >= 0")
+
+
+class InsertionFsm:
+    """The supervisor: one instance per trial.
+
+    Args:
+        strategy: The search strategy (Tilt/Move, Spiral, ...).
+        dynamics: Forward kinematics and Jacobians of q (proprioceptive).
+        p_hole_estimate_in_world: The rough hole estimate p_hat [m].
+        peg_radius: Nominal peg radius [m].
+        hole_radius: Nominal hole radius [m].
+        hole_depth: Nominal hole depth [m].
+        position_start_in_world: {P} at the start, above p_hat [m].
+        config: The FSM's parameters.
+    """
+
+    def __init__(
+        self,
+        strategy: SearchStrategy,
+        dynamics: Dynamics,
+        p_hole_estimate_in_world: np.ndarray,
+        peg_radius: float,
+        hole_radius: float,
+        hole_depth: float,
+        position_start_in_world: np.ndarray,
+        config: FsmConfig | None = None,
+    ) -> None:
+        self.strategy = strategy
+        self.dynamics = dynamics
+        self.config = config or FsmConfig()
+        self.p_hole_estimate = np.array(p_hole_estimate_in_world, dtype=float)
+        self.peg_radius = peg_radius
+        self.hole_radius = hole_radius
+        self.hole_depth = hole_depth
+        self.position_start = np.array(position_start_in_world, dtype=float)
+        self.retries_left = self.config.retries
+        self.timeline: list[tuple[float, str]] = []
+        self.reason = ""
+        self.aligned_at_start = False
+        self.search_start: float | None = None
+        self.insert_start: float | None = None
+        self._state = State.APPROACH
+        self._enter(State.APPROACH, 0.0)
+
+    # --- bookkeeping ------------------------------------------------------------------------------
+
+    @property
+    def state(self) -> str:
+        """The current state's name."""
+        return self._state.value if isinstance(self._state, State) else str(self._state)
+
+    @property
+    def done(self) -> bool:
+        """Whether Finish or Fail was reached."""
+        return self._state in (State.FINISH, State.FAIL)
+
+    def _enter(self, state: str, time: float) -> None:
+        self._state = State(state)
+        self._t_enter = time
+        if not self.timeline or self.timeline[-1][1] != self._state.value:
+            self.timeline.append((time, self._state.value))
+        if state == State.APPROACH:
+            self._contact_time: float | None = None
+            self._z_contact = float("nan")  # height of {P} when pressed on the plate [m]
+
+    def fail(self, reason: str, time: float) -> None:
+        """Enter Fail (or Reset while retries remain) with ``reason``."""
+        if self.retries_left > 0 and self._state not in (State.FINISH, State.FAIL):
+            self.retries_left -= 1
+            self.reason = f"reset after: {reason}"
+            self._reset_from = None
+            self._enter(State.RESET, time)
+            return
+        self.reason = reason
+        self._enter(State.FAIL, time)
+
+    # --- the tick ---------------------------------------------------------------------------------
+
+    def update(self, observation: Observation) -> Command:
+        """Advance the FSM at one 50 Hz tick; returns the command until the next one."""
+        time = observation.time
+        kin = self.dynamics.peg_kinematics(observation.q, observation.dq)
+        if self._state == State.APPROACH:
+            return self._approach(time, observation, kin)
+        if self._state == State.INSERT:
+            return self._insert(time, kin)
+        if self._state == State.RESET:
+            return self._reset(time, kin)
+        if self._state in (State.FINISH, State.FAIL):
+            return self._hold(kin)
+        return self._search(time, observation, kin)
+
+    def _press(self, xy: np.ndarray, z: float, gains: ImpedanceGains, force: float) -> Command:
+        return Command(
+            np.array([xy[0], xy[1], z]),
+            PEG_DOWN_RPY,
+            gains,
+            wrench_ff_in_world=np.array([0.0, 0.0, -force, 0.0, 0.0, 0.0]),
+        )
+
+    def _hold(self, kin: PegKinematics) -> Command:
+        return self._press(
+            kin.position_peg_in_world[:2], kin.position_peg_in_world[2], self.config.press_gains, 0.0
+        )
+
+    def _approach(self, time: float, obs: Observation, kin: PegKinematics) -> Command:
+        c = self.config
+        z = kin.position_peg_in_world[2]
+        if self._contact_time is None:
+            force_up = estimate_wrench(kin.jacobian_peg_in_world, obs.tau_ext)[2]
+            if force_up > c.contact_force:
+                self._contact_time = time
+            elif z < self.p_hole_estimate[2] - c.drop_depth:
+                # Through the hole's top without touching: the peg was aligned from the start.
+                self.aligned_at_start = True
+                self._z_contact = float(self.p_hole_estimate[2])
+                self.search_start = time
+                return self._begin_insert(time, kin)
+            elif z < self.p_hole_estimate[2] - c.max_approach_depth:
+                self.fail("no contact in Approach", time)
+                return self._hold(kin)
+            else:
+                t = time - self._t_enter
+                z_d = self.position_start[2] - c.approach_speed * t
+                return Command(
+                    np.array([*self.position_start[:2], z_d]),
+                    PEG_DOWN_RPY,
+                    c.free_gains,
+                    twist_d_in_world=np.array([0.0, 0.0, -c.approach_speed, 0.0, 0.0, 0.0]),
+                )
+        if time - self._contact_time < c.settle_time:
+            return self._press(self.position_start[:2], z, c.press_gains, c.press_force)
+        self._z_contact = float(z)
+        self.search_start = time
+        self._search_t0 = time
+        context = SearchContext(
+            p_hole_estimate_in_world=self.p_hole_estimate.copy(),
+            peg_radius=self.peg_radius,
+            hole_radius=self.hole_radius,
+            position_start_in_world=kin.position_peg_in_world.copy(),
+            rpy_d=PEG_DOWN_RPY,
+            press_force=c.press_force,
+            press_gains=c.press_gains,
+        )
+        self.strategy.start(context)
+        return self._search(time, obs, kin)
+
+    def _search(self, time: float, obs: Observation, kin: PegKinematics) -> Command:
+        if self._dropped(kin):
+            return self._begin_insert(time, kin)
+        action = self.strategy.step(time - self._search_t0, obs, kin)
+        if action.failure is not None:
+            self.fail(action.failure, time)
+            return self._hold(kin)
+        if action.phase != self.state:
+            self._enter(action.phase, time)
+        return action.command
+
+    def _dropped(self, kin: PegKinematics) -> bool:
+        """o_i: the peg is partly inside the hole."""
+        return kin.position_peg_in_world[2] < self._z_contact - self.config.drop_depth
+
+    def _begin_insert(self, time: float, kin: PegKinematics) -> Command:
+        self.insert_start = time
+        self._insert_xy = kin.position_peg_in_world[:2].copy()
+        self._enter(State.INSERT, time)
+        return self._insert(time, kin)
+
+    def _insert(self, time: float, kin: PegKinematics) -> Command:
+        c = self.config
+        depth = self._z_contact - kin.position_peg_in_world[2]
+        if depth >= self.hole_depth - c.insert_margin:
+            self.reason = "fully inserted" + (
+                " (aligned at start: no search needed)" if self.aligned_at_start else ""
+            )
+            self._enter(State.FINISH, time)
+            return self._hold(kin)
+        if time - self._t_enter > c.insert_timeout:
+            self.fail(f"jammed in Insert at depth {depth * 1e3:.1f} mm", time)
+            return self._hold(kin)
+        return self._press(self._insert_xy, kin.position_peg_in_world[2], c.insert_gains, c.insert_force)
+
+    def _reset(self, time: float, kin: PegKinematics) -> Command:
+        c = self.config
+        if self._reset_from is None:
+            self._reset_from = kin.position_peg_in_world.copy()
+        s = min(1.0, (time - self._t_enter) / c.reset_time) if c.reset_time > 0 else 1.0
+        if s >= 1.0:
+            self._enter(State.APPROACH, time)
+        target = self._reset_from + s * (self.position_start - self._reset_from)
+        return Command(target, PEG_DOWN_RPY, c.free_gains)

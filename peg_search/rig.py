@@ -1,0 +1,66 @@
+"""The assembled robot: scene, Pinocchio dynamics, simulator and impedance law, at a start pose.
+
+Trials, the benchmark and the tests build the same rig here, so the start pose (paper Sec. VI-A:
+{P} 3 cm above the estimated hole frame, peg vertical) is computed in one place.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from peg_search.config import SceneConfig
+from peg_search.dynamics import Dynamics
+from peg_search.impedance import ImpedanceController, rpy_of
+from peg_search.model import Scene, load_scene
+from peg_search.sensing import SensorNoise
+from peg_search.sim import Simulator
+
+__all__ = ["PEG_DOWN_ROTATION", "Q_HOME", "START_HEIGHT", "Rig"]
+
+#: Rotation of {P} in {W} with the peg pointing straight down (z of {P} along -z of {W}).
+PEG_DOWN_ROTATION = np.diag([-1.0, 1.0, -1.0])
+#: Roll-pitch-yaw of :data:`PEG_DOWN_ROTATION` [rad].
+PEG_DOWN_RPY = rpy_of(PEG_DOWN_ROTATION)
+#: Seed of the inverse kinematics: the peg vertical over the default hole [rad] (DESIGN.md sec. 2).
+Q_HOME = np.deg2rad([0.0, 42.4, 0.0, -85.2, 0.0, 52.4, 0.0])
+#: Height of {P} above the estimated hole frame at the start [m] (paper Sec. VI-A).
+START_HEIGHT = 0.03
+
+
+@dataclass
+class Rig:
+    """Everything a trial runs on.
+
+    Attributes:
+        scene: The compiled MuJoCo and Pinocchio models.
+        dynamics: Pinocchio terms of the arm (proprioceptive: functions of q and dq).
+        sim: The simulator, sole writer of MjData.
+        controller: The 1 kHz impedance law.
+    """
+
+    scene: Scene
+    dynamics: Dynamics
+    sim: Simulator
+    controller: ImpedanceController
+
+    @classmethod
+    def build(cls, config: SceneConfig | None = None, noise: SensorNoise | None = None, seed: int = 0) -> Rig:
+        """Load the scene for ``config`` and assemble the rig (the arm at :data:`Q_HOME`)."""
+        scene = load_scene(config)
+        dynamics = Dynamics(scene.pin_model)
+        sim = Simulator(scene, noise=noise, seed=seed)
+        sim.reset(Q_HOME)
+        return cls(scene, dynamics, sim, ImpedanceController(dynamics, sim.torque_limit, Q_HOME))
+
+    def start_above(self, position_in_world: np.ndarray, height: float = START_HEIGHT) -> np.ndarray:
+        """Reset the arm at rest with {P} ``height`` above a point, peg vertical; returns q [rad].
+
+        The posture the null-space term holds becomes this q.
+        """
+        target = np.asarray(position_in_world, dtype=float) + np.array([0.0, 0.0, height])
+        q = self.dynamics.solve_ik(target, PEG_DOWN_ROTATION, Q_HOME)
+        self.sim.reset(q)
+        self.controller.q_null = q.copy()
+        return q

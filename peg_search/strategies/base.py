@@ -1,0 +1,96 @@
+"""The one interface every search strategy implements, and what a strategy may know.
+
+A strategy runs the search phase of the FSM (paper Sec. V: Tilt and Move for the paper's method,
+Spiral for the baseline). It sees exactly what the robot sees: the proprioceptive
+:class:`~peg_search.sensing.Observation`, forward kinematics of q (:class:`PegKinematics`), and the
+:class:`SearchContext` (the rough hole estimate, the nominal geometry and where contact was made).
+It never receives the simulator or the true hole pose; ``tests/test_honesty.py`` checks this.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import ClassVar, NamedTuple
+
+import numpy as np
+
+from peg_search.dynamics import PegKinematics
+from peg_search.impedance import Command, ImpedanceGains
+from peg_search.sensing import Observation
+
+__all__ = ["SearchAction", "SearchContext", "SearchStrategy"]
+
+
+class SearchContext(NamedTuple):
+    """What the robot knows when its search begins.
+
+    Attributes:
+        p_hole_estimate_in_world: The rough estimate p_hat of {H}'s origin in {W} [m].
+        peg_radius: Nominal peg radius [m].
+        hole_radius: Nominal hole radius [m].
+        position_start_in_world: Origin of {P} in {W} when the search began (peg pressed) [m].
+        rpy_d: Orientation to hold, roll-pitch-yaw of {P} in {W} [rad].
+        press_force: Downward force held on the plate during the search [N].
+        press_gains: Impedance gains for pressing: no vertical stiffness, the force does it.
+    """
+
+    p_hole_estimate_in_world: np.ndarray
+    peg_radius: float
+    hole_radius: float
+    position_start_in_world: np.ndarray
+    rpy_d: np.ndarray
+    press_force: float
+    press_gains: ImpedanceGains
+
+    def press_at(self, xy_in_world: np.ndarray, velocity_xy: np.ndarray | None = None) -> Command:
+        """A command that holds {P} at a horizontal position while pressing down."""
+        position = np.array([xy_in_world[0], xy_in_world[1], self.position_start_in_world[2]])
+        twist = np.zeros(6)
+        if velocity_xy is not None:
+            twist[:2] = velocity_xy
+        return Command(
+            position,
+            self.rpy_d,
+            self.press_gains,
+            twist_d_in_world=twist,
+            wrench_ff_in_world=np.array([0.0, 0.0, -self.press_force, 0.0, 0.0, 0.0]),
+        )
+
+
+class SearchAction(NamedTuple):
+    """A strategy's answer at one 50 Hz tick.
+
+    Attributes:
+        phase: Name of the FSM state the strategy is in (e.g. ``"Tilt"``, ``"Move"``, ``"Spiral"``).
+        command: The impedance command until the next tick.
+        failure: None while searching; the reason when the strategy gives up.
+    """
+
+    phase: str
+    command: Command
+    failure: str | None = None
+
+
+class SearchStrategy(ABC):
+    """A search strategy: started once per trial, then stepped at the FSM's rate.
+
+    The FSM itself detects the drop into the hole (observation o_i) and moves on to Insert, so a
+    strategy only decides how to move while searching, and when to give up.
+    """
+
+    #: Registry name, e.g. ``"tilt"``.
+    name: ClassVar[str]
+    #: FSM state names the strategy can report, in the order they occur.
+    phases: ClassVar[tuple[str, ...]]
+
+    @abstractmethod
+    def start(self, context: SearchContext) -> None:
+        """Begin a search from the pressed start pose."""
+
+    @abstractmethod
+    def step(self, time: float, observation: Observation, kinematics: PegKinematics) -> SearchAction:
+        """Decide the command at ``time`` [s] since the search began."""
+
+    def estimate(self) -> np.ndarray | None:
+        """The estimated displacement e_hat of the hole from the peg [m], if the strategy makes one."""
+        return None

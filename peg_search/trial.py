@@ -1,0 +1,340 @@
+"""One experiment: start above the estimate, run the FSM over the 1 kHz law, log, score.
+
+The runner is the only code that knows both sides of the sensing boundary: it places the true hole
+(from :class:`TrialConfig`), gives the robot only the estimate p_hat = hole - e, steps the simulator,
+and records what happened. The FSM and the strategy see observations alone.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import platform
+import time as wallclock
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from peg_search import __version__
+from peg_search.config import SceneConfig, check_finite, check_positive
+from peg_search.errors import DivergenceError, GeometryError, InvalidParameterError
+from peg_search.fsm import FsmConfig, InsertionFsm, Outcome, State
+from peg_search.impedance import Command, rpy_of
+from peg_search.metrics import Metrics, compute_metrics
+from peg_search.rig import START_HEIGHT, Rig
+from peg_search.sensing import Observation, SensorNoise
+from peg_search.strategies import STRATEGIES, make_strategy
+
+__all__ = ["TrialConfig", "TrialLog", "TrialResult", "run_trial", "save_trial"]
+
+#: FSM rate [Hz] (paper Sec. VI-A).
+FSM_RATE = 50.0
+#: Every state name, in a fixed order: the log stores a state as its index here.
+STATE_NAMES = tuple(s.value for s in State)
+
+
+@dataclass(frozen=True)
+class TrialConfig:
+    """Everything that defines one experiment.
+
+    Attributes:
+        method: Search strategy's registry name (``tilt``, ...).
+        dr: |e|, distance of the hole from the peg's start [m].
+        theta: Direction of e about {W}'s z from +x [rad].
+        scene: Geometry and contact parameters.
+        fsm: The FSM's parameters.
+        strategy: The strategy's config (its own dataclass), or None for its defaults.
+        time_limit: Longest simulated time before the trial counts as failed [s].
+        noise: Sensor noise.
+        seed: Seed of everything random in the trial (sensor noise).
+        log_every: Log one sample every this many 1 ms steps [-] (10: 100 Hz).
+    """
+
+    method: str = "tilt"
+    dr: float = 0.0066
+    theta: float = math.radians(-137.0)
+    scene: SceneConfig = field(default_factory=SceneConfig)
+    fsm: FsmConfig = field(default_factory=FsmConfig)
+    strategy: Any = None
+    time_limit: float = 150.0
+    noise: SensorNoise = field(default_factory=SensorNoise)
+    seed: int = 0
+    log_every: int = 10
+
+    def __post_init__(self) -> None:
+        if self.method not in STRATEGIES:
+            from peg_search.errors import UnknownNameError
+
+            raise UnknownNameError("method", self.method, STRATEGIES)
+        dr = check_finite("dr", self.dr)
+        check_finite("theta", self.theta)
+        if dr < 0.0:
+            raise InvalidParameterError("dr", self.dr, "a distance >= 0 [m]")
+        overlap = self.scene.peg_radius + self.scene.hole_radius
+        if dr >= overlap:
+            raise GeometryError(
+                "dr",
+                self.dr,
+                f"a distance < peg radius + hole radius = {overlap * 1e3:.2f} mm (peg and hole overlap)",
+            )
+        check_positive("time_limit", self.time_limit, "[s]")
+        if not isinstance(self.log_every, int) or self.log_every < 1:
+            raise InvalidParameterError("log_every", self.log_every, "an integer >= 1")
+
+    @property
+    def displacement(self) -> np.ndarray:
+        """e = dr (cos theta, sin theta): the hole relative to the peg's start [m]."""
+        return self.dr * np.array([math.cos(self.theta), math.sin(self.theta)])
+
+    @property
+    def aligned(self) -> bool:
+        """Whether dr is within the radial clearance, so the peg starts aligned with the hole."""
+        return self.dr <= 0.5 * self.scene.clearance
+
+    def to_dict(self) -> dict[str, Any]:
+        """Every parameter, as plain JSON-able values (units as in the fields)."""
+        d = dataclasses.asdict(self)
+        d["strategy"] = dataclasses.asdict(self.strategy) if dataclasses.is_dataclass(self.strategy) else None
+        return d
+
+
+class TrialLog(NamedTuple):
+    """The trial's time series, one row per logged step, and its state timeline.
+
+    Attributes:
+        t: Time [s], (n,).
+        q: Joint positions [rad], (n, 7).
+        dq: Joint velocities [rad/s], (n, 7).
+        tau_ext: External joint torques as sensed [N m], (n, 7).
+        tau: Commanded joint torques [N m], (n, 7).
+        position_peg_in_world: {P}'s origin [m], (n, 3).
+        rpy_peg_in_world: {P}'s roll-pitch-yaw [rad], (n, 3).
+        state: FSM state as an index into :data:`STATE_NAMES`, (n,).
+        position_d_in_world: Commanded x_d [m], (n, 3).
+        wrench_ff_in_world: Commanded feed-forward wrench [N, N m], (n, 6).
+        point_ff_in_peg: Commanded point {a} in {P} [m], (n, 3).
+        timeline: (time [s], state name) at each state entry.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    tau_ext: np.ndarray
+    tau: np.ndarray
+    position_peg_in_world: np.ndarray
+    rpy_peg_in_world: np.ndarray
+    state: np.ndarray
+    position_d_in_world: np.ndarray
+    wrench_ff_in_world: np.ndarray
+    point_ff_in_peg: np.ndarray
+    timeline: list[tuple[float, str]]
+
+
+class TrialResult(NamedTuple):
+    """What one trial did.
+
+    Attributes:
+        method: Strategy name.
+        dr_mm: |e| [mm].
+        theta_deg: Direction of e [deg].
+        outcome: ``success``, ``fail``, ``timeout``, ``diverged`` or ``error``.
+        reason: Why it ended so, in words.
+        metrics: The paper's metrics.
+        e_true_mm: The true displacement [mm], (2,).
+        e_estimate_mm: The strategy's estimate [mm], or None.
+        sim_time_s: Simulated time [s].
+        wall_time_s: Wall time the trial took [s].
+        log: The time series.
+    """
+
+    method: str
+    dr_mm: float
+    theta_deg: float
+    outcome: str
+    reason: str
+    metrics: Metrics
+    e_true_mm: np.ndarray
+    e_estimate_mm: np.ndarray | None
+    sim_time_s: float
+    wall_time_s: float
+    log: TrialLog
+
+    def summary(self) -> dict[str, Any]:
+        """The result as one flat JSON-able mapping (no time series)."""
+        return {
+            "method": self.method,
+            "dr_mm": self.dr_mm,
+            "theta_deg": self.theta_deg,
+            "success": self.metrics.success,
+            "outcome": self.outcome,
+            "reason": self.reason,
+            "search_time_s": self.metrics.search_time_s,
+            "search_length_cm": self.metrics.search_length_cm,
+            "cycle_time_s": self.metrics.cycle_time_s,
+            "direction_error_deg": self.metrics.direction_error_deg,
+            "e_true_mm": [float(x) for x in self.e_true_mm],
+            "e_estimate_mm": None if self.e_estimate_mm is None else [float(x) for x in self.e_estimate_mm],
+            "timeline": [[t, s] for t, s in self.log.timeline],
+            "sim_time_s": self.sim_time_s,
+            "wall_time_s": self.wall_time_s,
+        }
+
+
+class _Buffers:
+    """Preallocated log arrays."""
+
+    def __init__(self, n: int) -> None:
+        self.n = 0
+        self.t = np.zeros(n)
+        self.q = np.zeros((n, 7))
+        self.dq = np.zeros((n, 7))
+        self.tau_ext = np.zeros((n, 7))
+        self.tau = np.zeros((n, 7))
+        self.position = np.zeros((n, 3))
+        self.rpy = np.zeros((n, 3))
+        self.state = np.zeros(n, dtype=np.int16)
+        self.x_d = np.zeros((n, 3))
+        self.wrench = np.zeros((n, 6))
+        self.point = np.zeros((n, 3))
+
+    def add(
+        self, obs: Observation, tau: np.ndarray, pose: tuple[np.ndarray, np.ndarray], state: int, cmd: Command
+    ) -> None:
+        i = self.n
+        if i >= len(self.t):
+            return
+        self.t[i] = obs.time
+        self.q[i] = obs.q
+        self.dq[i] = obs.dq
+        self.tau_ext[i] = obs.tau_ext
+        self.tau[i] = tau
+        self.position[i] = pose[0]
+        self.rpy[i] = rpy_of(pose[1])
+        self.state[i] = state
+        self.x_d[i] = cmd.position_d_in_world
+        self.wrench[i] = cmd.wrench_ff_in_world
+        self.point[i] = cmd.point_ff_in_peg
+        self.n += 1
+
+    def freeze(self, timeline: list[tuple[float, str]]) -> TrialLog:
+        n = self.n
+        return TrialLog(
+            self.t[:n], self.q[:n], self.dq[:n], self.tau_ext[:n], self.tau[:n], self.position[:n],
+            self.rpy[:n], self.state[:n], self.x_d[:n], self.wrench[:n], self.point[:n], list(timeline),
+        )  # fmt: skip
+
+
+def run_trial(
+    config: TrialConfig,
+    rig: Rig | None = None,
+    on_tick: Callable[[float, str], None] | None = None,
+) -> TrialResult:
+    """Run one experiment to Finish, Fail, the time limit or divergence.
+
+    Args:
+        config: The experiment.
+        rig: A rig built for ``config.scene`` to reuse (a new one if None).
+        on_tick: Called at every FSM tick with (simulated time [s], state), e.g. for progress.
+    """
+    wall_start = wallclock.perf_counter()
+    rig = rig or Rig.build(config.scene, config.noise, config.seed)
+    sim = rig.sim
+    hole = np.array(config.scene.hole_position)
+    e_true = config.displacement
+    p_hat = hole - np.array([e_true[0], e_true[1], 0.0])
+    rig.start_above(p_hat)
+    strategy = make_strategy(config.method, config.strategy)
+    fsm = InsertionFsm(
+        strategy,
+        rig.dynamics,
+        p_hat,
+        peg_radius=config.scene.peg_radius,
+        hole_radius=config.scene.hole_radius,
+        hole_depth=config.scene.hole_depth,
+        position_start_in_world=p_hat + np.array([0.0, 0.0, START_HEIGHT]),
+        config=config.fsm,
+    )
+    steps_per_tick = max(1, round(1.0 / (FSM_RATE * sim.timestep)))
+    n_ticks = math.ceil(config.time_limit * FSM_RATE)
+    buffers = _Buffers(n_ticks * steps_per_tick // config.log_every + 2)
+    controller = rig.controller
+    current: list[Command] = []
+
+    def law(obs: Observation) -> np.ndarray:
+        return controller.torque(obs.q, obs.dq, current[0])
+
+    outcome, reason = Outcome.TIMEOUT, f"time limit of {config.time_limit:g} s reached"
+    step = 0
+    try:
+        for _ in range(n_ticks):
+            command = fsm.update(sim.observe())
+            if on_tick is not None:
+                on_tick(sim.time, fsm.state)
+            if fsm.done:
+                break
+            current[:] = [command]
+            state_index = STATE_NAMES.index(fsm.state)
+            for _ in range(steps_per_tick):
+                if step % config.log_every == 0:
+                    obs = sim.observe()
+                    tau = law(obs)
+                    buffers.add(obs, tau, sim.peg_pose(), state_index, command)
+                sim.step(law)
+                step += 1
+            sim.check()
+        if fsm.done:
+            outcome = Outcome.SUCCESS if fsm.state == State.FINISH else Outcome.FAIL
+            reason = fsm.reason
+    except DivergenceError as exc:
+        outcome, reason = Outcome.DIVERGED, str(exc)
+    if outcome in (Outcome.TIMEOUT, Outcome.DIVERGED):
+        fsm.timeline.append((sim.time, State.FAIL.value))
+    log = buffers.freeze(fsm.timeline)
+    e_hat = strategy.estimate()
+    metrics = compute_metrics(log.t, log.position_peg_in_world, log.timeline, sim.time, e_true, e_hat)
+    return TrialResult(
+        method=config.method,
+        dr_mm=config.dr * 1e3,
+        theta_deg=math.degrees(config.theta),
+        outcome=outcome.value,
+        reason=reason,
+        metrics=metrics,
+        e_true_mm=e_true * 1e3,
+        e_estimate_mm=None if e_hat is None else e_hat * 1e3,
+        sim_time_s=sim.time,
+        wall_time_s=wallclock.perf_counter() - wall_start,
+        log=log,
+    )
+
+
+def versions() -> dict[str, str]:
+    """Versions of the package, its simulators and Python, for the metadata."""
+    import mujoco
+    import pinocchio
+
+    return {
+        "peg_search": __version__,
+        "mujoco": mujoco.__version__,
+        "pinocchio": pinocchio.__version__,
+        "numpy": np.__version__,
+        "python": platform.python_version(),
+    }
+
+
+def save_trial(result: TrialResult, config: TrialConfig, directory: Path) -> Path:
+    """Write ``trial.json`` (parameters, result, versions) and ``log.npz`` (time series) to a folder.
+
+    Returns:
+        The folder.
+    """
+    directory.mkdir(parents=True, exist_ok=True)
+    log = result.log
+    arrays = {name: getattr(log, name) for name in TrialLog._fields if name != "timeline"}
+    np.savez_compressed(directory / "log.npz", state_names=np.array(STATE_NAMES), **arrays)
+    meta = {"config": config.to_dict(), "result": result.summary(), "versions": versions()}
+    (directory / "trial.json").write_text(json.dumps(meta, indent=2, default=float) + "\n")
+    return directory
