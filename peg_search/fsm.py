@@ -164,7 +164,7 @@ class InsertionFsm:
         self._state = State(state)
         self._t_enter = time
         if not self.timeline or self.timeline[-1][1] != self._state.value:
-            self.timeline.append((time, self._state.value))
+            self.timeline.append((round(time, 6), self._state.value))
         if state == State.APPROACH:
             self._contact_time: float | None = None
             self._z_contact = float("nan")  # height of {P} when pressed on the plate [m]

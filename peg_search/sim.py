@@ -121,6 +121,23 @@ class Simulator:
             self.step(law)
         self.check()
 
+    def save_state(self) -> np.ndarray:
+        """The full physics state (``mjSTATE_INTEGRATION``), to restore later."""
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        state = np.empty(mujoco.mj_stateSize(self.model, spec))
+        mujoco.mj_getState(self.model, self._data, state, spec)
+        return state
+
+    def restore_state(self, state: np.ndarray) -> None:
+        """Restore a state from :meth:`save_state` and recompute the derived quantities."""
+        mujoco.mj_setState(self.model, self._data, state, mujoco.mjtState.mjSTATE_INTEGRATION)
+        mujoco.mj_forward(self.model, self._data)
+
+    @property
+    def n_contacts(self) -> int:
+        """Number of active contacts."""
+        return int(self._data.ncon)
+
     def step_bare(self, n_steps: int) -> None:
         """Advance with plain ``mj_step`` and the controls held (for benchmarks)."""
         for _ in range(n_steps):

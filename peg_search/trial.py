@@ -29,7 +29,7 @@ from peg_search.rig import START_HEIGHT, Rig
 from peg_search.sensing import Observation, SensorNoise
 from peg_search.strategies import STRATEGIES, make_strategy
 
-__all__ = ["TrialConfig", "TrialLog", "TrialResult", "run_trial", "save_trial"]
+__all__ = ["TrialConfig", "TrialLog", "TrialResult", "TrialRunner", "run_trial", "save_trial"]
 
 #: FSM rate [Hz] (paper Sec. VI-A).
 FSM_RATE = 50.0
@@ -87,7 +87,7 @@ class TrialConfig:
 
     @property
     def displacement(self) -> np.ndarray:
-        """e = dr (cos theta, sin theta): the hole relative to the peg's start [m]."""
+        """The displacement e = dr (cos theta, sin theta) of the hole from the peg's start [m]."""
         return self.dr * np.array([math.cos(self.theta), math.sin(self.theta)])
 
     @property
@@ -228,87 +228,123 @@ class _Buffers:
         )  # fmt: skip
 
 
+class TrialRunner:
+    """One experiment, advanced one 50 Hz FSM tick at a time.
+
+    Args:
+        config: The experiment.
+        rig: A rig built for ``config.scene`` to reuse (a new one if None).
+    """
+
+    def __init__(self, config: TrialConfig, rig: Rig | None = None) -> None:
+        self.wall_start = wallclock.perf_counter()
+        self.config = config
+        self.rig = rig = rig or Rig.build(config.scene, config.noise, config.seed)
+        self.sim = sim = rig.sim
+        hole = np.array(config.scene.hole_position)
+        self.e_true = config.displacement
+        p_hat = hole - np.array([self.e_true[0], self.e_true[1], 0.0])
+        rig.start_above(p_hat)
+        self.strategy = make_strategy(config.method, config.strategy)
+        self.fsm = InsertionFsm(
+            self.strategy,
+            rig.dynamics,
+            p_hat,
+            peg_radius=config.scene.peg_radius,
+            hole_radius=config.scene.hole_radius,
+            hole_depth=config.scene.hole_depth,
+            position_start_in_world=p_hat + np.array([0.0, 0.0, START_HEIGHT]),
+            config=config.fsm,
+        )
+        self.steps_per_tick = max(1, round(1.0 / (FSM_RATE * sim.timestep)))
+        self.n_ticks = math.ceil(config.time_limit * FSM_RATE)
+        self.buffers = _Buffers(self.n_ticks * self.steps_per_tick // config.log_every + 2)
+        self._command: list[Command] = []
+        self._step = 0
+        self._ticks = 0
+        self.outcome: Outcome | None = None
+        self.reason = ""
+
+    def _law(self, obs: Observation) -> np.ndarray:
+        return self.rig.controller.torque(obs.q, obs.dq, self._command[0])
+
+    @property
+    def done(self) -> bool:
+        """Whether the trial has ended."""
+        return self.outcome is not None
+
+    def tick(self) -> bool:
+        """One FSM tick and the 1 ms steps until the next; returns whether the trial has ended."""
+        if self.outcome is not None:
+            return True
+        sim, fsm, log_every, law = self.sim, self.fsm, self.config.log_every, self._law
+        if self._ticks >= self.n_ticks:
+            self._end(Outcome.TIMEOUT, f"time limit of {self.config.time_limit:g} s reached")
+            return True
+        self._ticks += 1
+        try:
+            command = fsm.update(sim.observe())
+            if fsm.done:
+                self._end(Outcome.SUCCESS if fsm.state == State.FINISH else Outcome.FAIL, fsm.reason)
+                return True
+            self._command[:] = [command]
+            state_index = STATE_NAMES.index(fsm.state)
+            for _ in range(self.steps_per_tick):
+                if self._step % log_every == 0:
+                    obs = sim.observe()
+                    self.buffers.add(obs, law(obs), sim.peg_pose(), state_index, command)
+                sim.step(law)
+                self._step += 1
+            sim.check()
+        except DivergenceError as exc:
+            self._end(Outcome.DIVERGED, str(exc))
+            return True
+        return False
+
+    def _end(self, outcome: Outcome, reason: str) -> None:
+        self.outcome, self.reason = outcome, reason
+        if outcome in (Outcome.TIMEOUT, Outcome.DIVERGED):
+            self.fsm.timeline.append((round(self.sim.time, 6), State.FAIL.value))
+
+    def result(self) -> TrialResult:
+        """The result so far (call after :attr:`done`)."""
+        config, sim = self.config, self.sim
+        log = self.buffers.freeze(self.fsm.timeline)
+        e_hat = self.strategy.estimate()
+        metrics = compute_metrics(log.t, log.position_peg_in_world, log.timeline, sim.time, self.e_true, e_hat)
+        outcome = self.outcome or Outcome.ERROR
+        return TrialResult(
+            method=config.method,
+            dr_mm=config.dr * 1e3,
+            theta_deg=math.degrees(config.theta),
+            outcome=outcome.value,
+            reason=self.reason or "not finished",
+            metrics=metrics,
+            e_true_mm=self.e_true * 1e3,
+            e_estimate_mm=None if e_hat is None else e_hat * 1e3,
+            sim_time_s=sim.time,
+            wall_time_s=wallclock.perf_counter() - self.wall_start,
+            log=log,
+        )
+
+
 def run_trial(
     config: TrialConfig,
     rig: Rig | None = None,
-    on_tick: Callable[[float, str], None] | None = None,
+    on_tick: Callable[[TrialRunner], None] | None = None,
 ) -> TrialResult:
     """Run one experiment to Finish, Fail, the time limit or divergence.
 
     Args:
         config: The experiment.
         rig: A rig built for ``config.scene`` to reuse (a new one if None).
-        on_tick: Called at every FSM tick with (simulated time [s], state), e.g. for progress.
+        on_tick: Called after every FSM tick with the runner (for progress bars and videos).
     """
-    wall_start = wallclock.perf_counter()
-    rig = rig or Rig.build(config.scene, config.noise, config.seed)
-    sim = rig.sim
-    hole = np.array(config.scene.hole_position)
-    e_true = config.displacement
-    p_hat = hole - np.array([e_true[0], e_true[1], 0.0])
-    rig.start_above(p_hat)
-    strategy = make_strategy(config.method, config.strategy)
-    fsm = InsertionFsm(
-        strategy,
-        rig.dynamics,
-        p_hat,
-        peg_radius=config.scene.peg_radius,
-        hole_radius=config.scene.hole_radius,
-        hole_depth=config.scene.hole_depth,
-        position_start_in_world=p_hat + np.array([0.0, 0.0, START_HEIGHT]),
-        config=config.fsm,
-    )
-    steps_per_tick = max(1, round(1.0 / (FSM_RATE * sim.timestep)))
-    n_ticks = math.ceil(config.time_limit * FSM_RATE)
-    buffers = _Buffers(n_ticks * steps_per_tick // config.log_every + 2)
-    controller = rig.controller
-    current: list[Command] = []
-
-    def law(obs: Observation) -> np.ndarray:
-        return controller.torque(obs.q, obs.dq, current[0])
-
-    outcome, reason = Outcome.TIMEOUT, f"time limit of {config.time_limit:g} s reached"
-    step = 0
-    try:
-        for _ in range(n_ticks):
-            command = fsm.update(sim.observe())
-            if on_tick is not None:
-                on_tick(sim.time, fsm.state)
-            if fsm.done:
-                break
-            current[:] = [command]
-            state_index = STATE_NAMES.index(fsm.state)
-            for _ in range(steps_per_tick):
-                if step % config.log_every == 0:
-                    obs = sim.observe()
-                    tau = law(obs)
-                    buffers.add(obs, tau, sim.peg_pose(), state_index, command)
-                sim.step(law)
-                step += 1
-            sim.check()
-        if fsm.done:
-            outcome = Outcome.SUCCESS if fsm.state == State.FINISH else Outcome.FAIL
-            reason = fsm.reason
-    except DivergenceError as exc:
-        outcome, reason = Outcome.DIVERGED, str(exc)
-    if outcome in (Outcome.TIMEOUT, Outcome.DIVERGED):
-        fsm.timeline.append((sim.time, State.FAIL.value))
-    log = buffers.freeze(fsm.timeline)
-    e_hat = strategy.estimate()
-    metrics = compute_metrics(log.t, log.position_peg_in_world, log.timeline, sim.time, e_true, e_hat)
-    return TrialResult(
-        method=config.method,
-        dr_mm=config.dr * 1e3,
-        theta_deg=math.degrees(config.theta),
-        outcome=outcome.value,
-        reason=reason,
-        metrics=metrics,
-        e_true_mm=e_true * 1e3,
-        e_estimate_mm=None if e_hat is None else e_hat * 1e3,
-        sim_time_s=sim.time,
-        wall_time_s=wallclock.perf_counter() - wall_start,
-        log=log,
-    )
+    runner = TrialRunner(config, rig)
+    while not runner.tick():
+        if on_tick is not None:
+            on_tick(runner)
+    return runner.result()
 
 
 def versions() -> dict[str, str]:

@@ -20,7 +20,7 @@ import pinocchio as pin
 from peg_search.config import check_finite, check_positive
 from peg_search.dynamics import PegKinematics
 from peg_search.errors import InvalidParameterError, PegSearchError
-from peg_search.impedance import Command, ImpedanceGains
+from peg_search.impedance import Command
 from peg_search.sensing import Observation
 from peg_search.strategies.base import SearchAction, SearchContext, SearchStrategy
 

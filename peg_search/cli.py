@@ -1,0 +1,118 @@
+"""The ``peg-search`` command line: parses flags, calls the library, prints. No logic of its own."""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+
+from peg_search.errors import PegSearchError
+
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    help="POMDP-guided active force-based search for robotic insertion (Wang et al.), in MuJoCo + Pinocchio.",
+)
+console = Console()
+
+
+def _print_json(payload: object) -> None:
+    """One JSON object on the last line of stdout."""
+    sys.stdout.write(json.dumps(payload, default=float) + "\n")
+
+
+@app.command()
+def trial(
+    dr: Annotated[float, typer.Option(help="Distance of the hole from the peg's start [mm].")] = 6.6,
+    theta: Annotated[float, typer.Option(help="Direction of the displacement [deg], -360..360.")] = -137.0,
+    method: Annotated[str, typer.Option(help="Search strategy: tilt.")] = "tilt",
+    clearance: Annotated[float, typer.Option(help="Diametral clearance of the hole [mm].")] = 1.0,
+    peg_radius: Annotated[float, typer.Option("--peg-radius", help="Peg radius [mm].")] = 10.0,
+    time_limit: Annotated[float, typer.Option("--time-limit", help="Time limit of the trial [s].")] = 150.0,
+    geometry: Annotated[str, typer.Option(help="Chord geometry: exact (two radii) or equal (paper).")] = "exact",
+    retries: Annotated[int, typer.Option(help="Resets allowed after a failure (paper: 0).")] = 0,
+    seed: Annotated[int, typer.Option(help="Seed of everything random.")] = 0,
+    out: Annotated[Path | None, typer.Option(help="Folder for log.npz and trial.json.")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the result as one JSON line.")] = False,
+) -> None:
+    """Run one insertion experiment, print its summary and save its log."""
+    from peg_search.console import print_trial
+    from peg_search.inputs import trial_config
+    from peg_search.trial import run_trial, save_trial
+
+    config = trial_config(
+        method=method, dr_mm=dr, theta_deg=theta, clearance_mm=clearance, peg_radius_mm=peg_radius,
+        time_limit_s=time_limit, seed=seed, geometry=geometry, retries=retries,
+    )  # fmt: skip
+    if config.aligned and not as_json:
+        console.print(
+            f"dr = {dr:g} mm is within the radial clearance ({clearance / 2:g} mm): the peg is aligned, "
+            "it is inserted without search."
+        )
+    result = run_trial(config)
+    folder = out or Path("runs") / f"trial-{method}-dr{dr:g}-theta{theta:g}"
+    save_trial(result, config, folder)
+    if as_json:
+        _print_json(result.summary() | {"log_dir": str(folder)})
+    else:
+        print_trial(console, result, str(folder))
+
+
+@app.command()
+def bench(
+    steps: Annotated[int, typer.Option(min=20, help="1 ms steps per timing.")] = 2000,
+    repeats: Annotated[int, typer.Option(min=1, help="Timings per kind; the fastest counts.")] = 3,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the figures as one JSON line.")] = False,
+) -> None:
+    """Time one 1 ms step: bare mj_step and the full control step, peg pressed on the plate."""
+    from peg_search.bench import run_benchmark
+    from peg_search.console import print_benchmark
+
+    figures = run_benchmark(steps=steps, repeats=repeats)
+    if as_json:
+        _print_json(figures)
+    else:
+        print_benchmark(console, figures)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point: run the app; bad input is one line on stderr and exit code 2, never a traceback."""
+    def err(message: str) -> None:
+        sys.stderr.write(message.replace("\n", " ") + "\n")
+
+    try:
+        result = app(args=argv, standalone_mode=False)
+    except PegSearchError as exc:
+        err(f"error: {exc}")
+        return 2 if isinstance(exc, ValueError | KeyError) else 1
+    except Exception as exc:
+        # Typer's Click (vendored in newer Typer) raises UsageError for an unknown flag or a value
+        # of the wrong type, and Abort on Ctrl-C; match them by name to work with either.
+        names = {cls.__name__ for cls in type(exc).__mro__}
+        if "UsageError" in names:
+            err(f"error: {exc.format_message()}")  # type: ignore[attr-defined]
+            return 2
+        if "Abort" in names:
+            err("aborted")
+            return 130
+        if os.environ.get("PEG_SEARCH_DEBUG"):
+            raise
+        # A bug: one line unless asked for the traceback.
+        err(f"internal error: {type(exc).__name__}: {exc} (PEG_SEARCH_DEBUG=1 shows the traceback)")
+        return 1
+    return result if isinstance(result, int) else 0
+
+
+def run() -> None:
+    """Console-script wrapper around :func:`main`."""
+    sys.exit(main())
+
+
+if __name__ == "__main__":
+    run()

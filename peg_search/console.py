@@ -1,0 +1,54 @@
+"""Rich renderings of results for the terminal (presentation only)."""
+
+from __future__ import annotations
+
+from rich.console import Console
+from rich.table import Table
+
+from peg_search.trial import TrialResult
+
+__all__ = ["print_benchmark", "print_trial"]
+
+
+def _fmt(value: float | None, digits: int = 2, unit: str = "") -> str:
+    return "-" if value is None else f"{value:.{digits}f}{unit}"
+
+
+def print_trial(console: Console, result: TrialResult, saved_to: str | None = None) -> None:
+    """A summary of one trial: outcome, state timeline, metrics, displacements."""
+    m = result.metrics
+    colour = "green" if m.success else "red"
+    console.print(
+        f"[bold]{result.method}[/] trial at dr = {result.dr_mm:.2f} mm, theta = {result.theta_deg:.1f} deg: "
+        f"[bold {colour}]{result.outcome}[/] ({result.reason})"
+    )
+    timeline = Table(title="FSM state timeline", show_edge=False)
+    timeline.add_column("enter [s]", justify="right")
+    timeline.add_column("state")
+    for t, state in result.log.timeline:
+        timeline.add_row(f"{t:.2f}", state)
+    console.print(timeline)
+    metrics = Table(title="Metrics (paper Sec. VI-C)", show_edge=False)
+    metrics.add_column("metric")
+    metrics.add_column("value", justify="right")
+    metrics.add_row("search time T_s", _fmt(m.search_time_s, unit=" s"))
+    metrics.add_row("search length l_s", _fmt(m.search_length_cm, unit=" cm"))
+    metrics.add_row("cycle time T_c", _fmt(m.cycle_time_s, unit=" s"))
+    metrics.add_row("direction error epsilon", _fmt(m.direction_error_deg, unit=" deg"))
+    e, e_hat = result.e_true_mm, result.e_estimate_mm
+    metrics.add_row("true e", f"({e[0]:.2f}, {e[1]:.2f}) mm")
+    metrics.add_row("estimated e", "-" if e_hat is None else f"({e_hat[0]:.2f}, {e_hat[1]:.2f}) mm")
+    metrics.add_row("simulated / wall", f"{result.sim_time_s:.2f} s / {result.wall_time_s:.2f} s")
+    console.print(metrics)
+    if saved_to:
+        console.print(f"log and metadata saved to [bold]{saved_to}[/]")
+
+
+def print_benchmark(console: Console, figures: dict[str, float]) -> None:
+    """The benchmark's figures as a table."""
+    table = Table(title="1 ms step cost, peg pressed on the plate", show_edge=False)
+    table.add_column("figure")
+    table.add_column("value", justify="right")
+    for key, value in figures.items():
+        table.add_row(key, f"{value:.2f}" if isinstance(value, float) else str(value))
+    console.print(table)

@@ -1,0 +1,99 @@
+"""User-facing inputs: flags in the paper's units (mm, deg, s) to validated configs.
+
+The CLI hands its flags here unchanged; every check names the flag and what is allowed, so that a
+bad value becomes one clear line and exit code 2.
+"""
+
+from __future__ import annotations
+
+import math
+
+from peg_search.config import SceneConfig
+from peg_search.errors import InvalidParameterError, UnknownNameError
+from peg_search.fsm import FsmConfig
+from peg_search.strategies import STRATEGIES
+from peg_search.strategies.tilt import TiltConfig
+from peg_search.trial import TrialConfig
+
+__all__ = ["finite", "trial_config"]
+
+
+def finite(flag: str, value: float, low: float | None = None, high: float | None = None, *, unit: str = "",
+           low_open: bool = False, high_open: bool = False) -> float:  # fmt: skip
+    """``value`` if it is finite and within the bounds, else raise naming ``flag``.
+
+    Args:
+        flag: The flag as typed, e.g. ``"--dr"``.
+        value: The value given.
+        low: Lower bound, or None.
+        high: Upper bound, or None.
+        unit: Unit shown in the message, e.g. ``"mm"``.
+        low_open: Whether ``low`` itself is excluded.
+        high_open: Whether ``high`` itself is excluded.
+    """
+    lo = "" if low is None else f"{'(' if low_open else '['}{low:g}"
+    hi = "" if high is None else f"{high:g}{')' if high_open else ']'}"
+    if low is not None and high is not None:
+        allowed = f"a finite number in {lo}, {hi} {unit}".rstrip()
+    elif low is not None:
+        allowed = f"a finite number {'>' if low_open else '>='} {low:g} {unit}".rstrip()
+    elif high is not None:
+        allowed = f"a finite number {'<' if high_open else '<='} {high:g} {unit}".rstrip()
+    else:
+        allowed = f"a finite number {unit}".rstrip()
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise InvalidParameterError(flag, value, allowed) from None
+    bad = not math.isfinite(x)
+    if low is not None:
+        bad = bad or x < low or (low_open and x == low)
+    if high is not None:
+        bad = bad or x > high or (high_open and x == high)
+    if bad:
+        raise InvalidParameterError(flag, value, allowed)
+    return x
+
+
+def trial_config(
+    *,
+    method: str = "tilt",
+    dr_mm: float = 6.6,
+    theta_deg: float = -137.0,
+    clearance_mm: float = 1.0,
+    peg_radius_mm: float = 10.0,
+    time_limit_s: float = 150.0,
+    seed: int = 0,
+    geometry: str = "exact",
+    retries: int = 0,
+) -> TrialConfig:
+    """A :class:`TrialConfig` from the ``peg-search trial`` flags.
+
+    Raises:
+        InvalidParameterError: A value is out of range; the message names the flag.
+        UnknownNameError: ``method`` is not registered.
+    """
+    if method not in STRATEGIES:
+        raise UnknownNameError("--method", method, STRATEGIES)
+    peg_radius = finite("--peg-radius", peg_radius_mm, 0.0, unit="mm", low_open=True)
+    clearance = finite("--clearance", clearance_mm, 0.0, unit="mm (diametral)", low_open=True)
+    overlap = 2.0 * peg_radius + 0.5 * clearance
+    dr = finite("--dr", dr_mm, 0.0, overlap, unit="mm (peg and hole must overlap)", high_open=True)
+    theta = finite("--theta", theta_deg, -360.0, 360.0, unit="deg")
+    time_limit = finite("--time-limit", time_limit_s, 0.0, unit="s", low_open=True)
+    if geometry not in ("exact", "equal"):
+        raise UnknownNameError("--geometry", geometry, ("exact", "equal"))
+    if retries < 0:
+        raise InvalidParameterError("--retries", retries, "an integer >= 0")
+    scene = SceneConfig(peg_radius=peg_radius * 1e-3, clearance=clearance * 1e-3)
+    strategy = TiltConfig(geometry=geometry) if method == "tilt" else None  # type: ignore[arg-type]
+    return TrialConfig(
+        method=method,
+        dr=dr * 1e-3,
+        theta=math.radians(theta),
+        scene=scene,
+        fsm=FsmConfig(retries=retries),
+        strategy=strategy,
+        time_limit=time_limit,
+        seed=seed,
+    )
