@@ -35,7 +35,9 @@ def trial(
     clearance: Annotated[float, typer.Option(help="Diametral clearance of the hole [mm].")] = 1.0,
     peg_radius: Annotated[float, typer.Option("--peg-radius", help="Peg radius [mm].")] = 10.0,
     time_limit: Annotated[float, typer.Option("--time-limit", help="Time limit of the trial [s].")] = 150.0,
-    geometry: Annotated[str, typer.Option(help="Chord geometry: exact (two radii) or equal (paper).")] = "exact",
+    geometry: Annotated[
+        str, typer.Option(help="Chord geometry: exact (two radii) or equal (paper).")
+    ] = "exact",
     retries: Annotated[int, typer.Option(help="Resets allowed after a failure (paper: 0).")] = 0,
     seed: Annotated[int, typer.Option(help="Seed of everything random.")] = 0,
     out: Annotated[Path | None, typer.Option(help="Folder for log.npz and trial.json.")] = None,
@@ -83,6 +85,7 @@ def bench(
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point: run the app; bad input is one line on stderr and exit code 2, never a traceback."""
+
     def err(message: str) -> None:
         sys.stderr.write(message.replace("\n", " ") + "\n")
 

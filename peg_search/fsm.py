@@ -16,8 +16,7 @@ import numpy as np
 from peg_search.config import check_finite, check_positive
 from peg_search.dynamics import Dynamics, PegKinematics
 from peg_search.errors import InvalidParameterError
-from peg_search.impedance import Command, ImpedanceGains
-from peg_search.rig import PEG_DOWN_RPY
+from peg_search.impedance import PEG_DOWN_RPY, Command, ImpedanceGains
 from peg_search.sensing import Observation, estimate_wrench
 from peg_search.strategies.base import SearchContext, SearchStrategy
 

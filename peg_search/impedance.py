@@ -6,16 +6,18 @@ joint torques every 1 ms from the robot's proprioception (q, dq) alone.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
 
 from peg_search.config import check_finite
-from peg_search.dynamics import Dynamics, skew
+from peg_search.dynamics import PEG_DOWN_ROTATION, Dynamics, skew
 from peg_search.errors import InvalidParameterError
 
 __all__ = [
+    "PEG_DOWN_RPY",
     "Command",
     "ImpedanceController",
     "ImpedanceGains",
@@ -48,14 +50,17 @@ class ImpedanceGains:
             DESIGN.md section 3).
         null_stiffness: K_p^null, posture stiffness of every joint [N m/rad].
         null_damping: K_d^null, posture damping of every joint [N m s/rad].
+        max_position_error: The position error x_d - x_p is clipped to this length before the
+            spring acts, so a large step of x_d moves the peg at a bounded force [m].
     """
 
     stiffness_translation: Vec3 = (2000.0, 2000.0, 2000.0)
-    stiffness_rotation: Vec3 = (100.0, 100.0, 100.0)
+    stiffness_rotation: Vec3 = (1000.0, 1000.0, 1000.0)
     damping_translation: Vec3 = (120.0, 120.0, 120.0)
-    damping_rotation_in_tool: Vec3 = (6.0, 6.0, 1.0)
+    damping_rotation_in_tool: Vec3 = (30.0, 30.0, 4.0)
     null_stiffness: float = 5.0
     null_damping: float = 1.0
+    max_position_error: float = 0.005
 
     def __post_init__(self) -> None:
         for name in (
@@ -67,7 +72,7 @@ class ImpedanceGains:
             values = getattr(self, name)
             if len(values) != 3 or any(check_finite(name, v) < 0.0 for v in values):
                 raise InvalidParameterError(name, values, "three finite numbers >= 0")
-        for name in ("null_stiffness", "null_damping"):
+        for name in ("null_stiffness", "null_damping", "max_position_error"):
             if check_finite(name, getattr(self, name)) < 0.0:
                 raise InvalidParameterError(name, getattr(self, name), "a finite number >= 0")
 
@@ -139,6 +144,11 @@ def euler_rate_matrix(rpy: np.ndarray) -> np.ndarray:
     return np.array([[cy * cp, -sy, 0.0], [sy * cp, cy, 0.0], [-sp, 0.0, 1.0]])
 
 
+#: Roll-pitch-yaw of the peg pointing straight down [rad].
+PEG_DOWN_RPY = rpy_of(PEG_DOWN_ROTATION)
+PEG_DOWN_RPY.setflags(write=False)
+
+
 class ImpedanceController:
     """The paper's Cartesian impedance law at {P} (Wang et al., Sec. V, the equation for tau_cmd).
 
@@ -154,7 +164,9 @@ class ImpedanceController:
     point {a} where the feed-forward wrench F acts. The paper prints the damping term as
     :math:`-K_d(v_d - v_p)`; the sign that damps is :math:`+K_d(v_d - v_p)`, used here. The
     rotational damping is diagonal in the tool frame {P}: :math:`K_{d,\\omega} = R\\,D\\,R^T`. The
-    torque is saturated at the joint limits. :math:`J_P^\\dagger = J_P^T (J_P J_P^T)^{-1}`.
+    torque is saturated at the joint limits. The position error is clipped to
+    ``max_position_error`` (a saturated spring, as in common iiwa and Franka impedance
+    controllers), so a large step of x_d does not slam the arm; errors in contact are far smaller. :math:`J_P^\\dagger = J_P^T (J_P J_P^T)^{-1}`.
 
     Args:
         dynamics: Pinocchio terms of the arm.
@@ -175,6 +187,9 @@ class ImpedanceController:
         rotation = kin.rotation_peg_to_world
         rpy = rpy_of(rotation)
         error_position = command.position_d_in_world - kin.position_peg_in_world
+        error_norm = math.sqrt(error_position @ error_position)
+        if error_norm > gains.max_position_error:
+            error_position *= gains.max_position_error / error_norm
         error_rpy = wrap_angle(command.rpy_d - rpy)
         moment_stiffness = np.linalg.solve(
             euler_rate_matrix(rpy).T, np.asarray(gains.stiffness_rotation) * error_rpy

@@ -11,18 +11,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from peg_search.config import SceneConfig
-from peg_search.dynamics import Dynamics
-from peg_search.impedance import ImpedanceController, rpy_of
+from peg_search.dynamics import PEG_DOWN_ROTATION, Dynamics
+from peg_search.impedance import ImpedanceController
 from peg_search.model import Scene, load_scene
 from peg_search.sensing import SensorNoise
 from peg_search.sim import Simulator
 
-__all__ = ["PEG_DOWN_ROTATION", "Q_HOME", "START_HEIGHT", "Rig"]
+__all__ = ["Q_HOME", "START_HEIGHT", "Rig"]
 
-#: Rotation of {P} in {W} with the peg pointing straight down (z of {P} along -z of {W}).
-PEG_DOWN_ROTATION = np.diag([-1.0, 1.0, -1.0])
-#: Roll-pitch-yaw of :data:`PEG_DOWN_ROTATION` [rad].
-PEG_DOWN_RPY = rpy_of(PEG_DOWN_ROTATION)
 #: Seed of the inverse kinematics: the peg vertical over the default hole [rad] (DESIGN.md sec. 2).
 Q_HOME = np.deg2rad([0.0, 42.4, 0.0, -85.2, 0.0, 52.4, 0.0])
 #: Height of {P} above the estimated hole frame at the start [m] (paper Sec. VI-A).

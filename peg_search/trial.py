@@ -311,7 +311,9 @@ class TrialRunner:
         config, sim = self.config, self.sim
         log = self.buffers.freeze(self.fsm.timeline)
         e_hat = self.strategy.estimate()
-        metrics = compute_metrics(log.t, log.position_peg_in_world, log.timeline, sim.time, self.e_true, e_hat)
+        metrics = compute_metrics(
+            log.t, log.position_peg_in_world, log.timeline, sim.time, self.e_true, e_hat
+        )
         outcome = self.outcome or Outcome.ERROR
         return TrialResult(
             method=config.method,

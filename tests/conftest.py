@@ -1,0 +1,65 @@
+"""Shared fixtures: one compiled default scene per session, and a rig that presses the peg."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+import pytest
+
+from peg_search.config import SceneConfig
+from peg_search.fsm import PRESS_GAINS
+from peg_search.impedance import PEG_DOWN_RPY, Command, ImpedanceGains
+from peg_search.model import Scene, load_scene
+from peg_search.rig import Rig
+
+
+@pytest.fixture(scope="session")
+def scene() -> Scene:
+    return load_scene()
+
+
+class Driver:
+    """Runs the impedance law under a settable command (tests only)."""
+
+    def __init__(self, rig: Rig) -> None:
+        self.rig = rig
+        self.command: Command | None = None
+
+    def law(self, obs):  # noqa: ANN001, ANN201
+        return self.rig.controller.torque(obs.q, obs.dq, self.command)
+
+    def run(self, command: Command, seconds: float, each: Callable[[], None] | None = None) -> None:
+        self.command = command
+        steps = round(seconds / self.rig.sim.timestep)
+        for _ in range(steps):
+            self.rig.sim.step(self.law)
+            if each is not None:
+                each()
+        self.rig.sim.check()
+
+    def press(self, xy: np.ndarray, force: float = 5.0, gains: ImpedanceGains = PRESS_GAINS, **kw) -> Command:  # noqa: ANN003
+        z = self.rig.scene.config.hole_position[2]
+        return Command(
+            np.array([xy[0], xy[1], z]), PEG_DOWN_RPY, gains, wrench_ff_in_world=[0, 0, -force, 0, 0, 0], **kw
+        )
+
+
+@pytest.fixture
+def pressed() -> Callable[..., tuple[Driver, np.ndarray]]:
+    """A rig with the peg pressed at 5 N on the plate, its centre ``dr`` from the hole's."""
+
+    def make(
+        dr: float = 0.010, theta: float = 0.0, config: SceneConfig | None = None
+    ) -> tuple[Driver, np.ndarray]:
+        rig = Rig.build(config)
+        hole = np.array(rig.scene.config.hole_position)
+        e = dr * np.array([math.cos(theta), math.sin(theta), 0.0])
+        centre = hole - e
+        rig.start_above(centre, height=0.0005)
+        driver = Driver(rig)
+        driver.run(driver.press(centre[:2]), 0.8)
+        return driver, centre
+
+    return make

@@ -1,0 +1,88 @@
+"""Pinocchio against MuJoCo on the same MJCF, Jacobian finite differences, and inverse kinematics."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from peg_search.dynamics import PEG_DOWN_ROTATION, Dynamics, rim_point_jacobian
+from peg_search.model import ARM_JOINTS, PEG_TIP_FRAME
+from peg_search.rig import Q_HOME
+
+
+def test_joint_names_and_order_agree(scene):
+    m = scene.mj_model
+    assert tuple(m.joint(i).name for i in range(m.njnt)) == ARM_JOINTS
+    assert tuple(scene.pin_model.names[1:]) == ARM_JOINTS
+
+
+def test_pinocchio_matches_mujoco_at_random_states(scene):
+    """M, C dq + g, g and the {P} Jacobian agree to 1e-8 at 25 seeded random states."""
+    m = scene.mj_model
+    d = mujoco.MjData(m)
+    dyn = Dynamics(scene.pin_model)
+    rng = np.random.default_rng(7)
+    site = m.site(PEG_TIP_FRAME).id
+    low, high = m.jnt_range[:, 0], m.jnt_range[:, 1]
+    for _ in range(25):
+        q = rng.uniform(low, high)
+        dq = rng.uniform(-2.0, 2.0, 7)
+        d.qpos[:], d.qvel[:] = q, dq
+        mujoco.mj_forward(m, d)
+        mass = np.zeros((7, 7))
+        if hasattr(d, "qM"):  # MuJoCo 3.x
+            mujoco.mj_fullM(m, mass, d.qM)
+        else:  # MuJoCo 4.x
+            mujoco.mj_fullM(m, d, mass)
+        np.testing.assert_allclose(dyn.mass_matrix(q), mass, atol=1e-8)
+        np.testing.assert_allclose(dyn.nonlinear_torque(q, dq), d.qfrc_bias, atol=1e-8)
+        jacp, jacr = np.zeros((3, 7)), np.zeros((3, 7))
+        mujoco.mj_jacSite(m, d, jacp, jacr, site)
+        np.testing.assert_allclose(dyn.peg_jacobian(q), np.vstack([jacp, jacr]), atol=1e-8)
+        kin = dyn.peg_kinematics(q, dq)
+        np.testing.assert_allclose(kin.position_peg_in_world, d.site_xpos[site], atol=1e-8)
+        np.testing.assert_allclose(kin.rotation_peg_to_world, d.site_xmat[site].reshape(3, 3), atol=1e-8)
+        d.qvel[:] = 0.0
+        mujoco.mj_forward(m, d)
+        np.testing.assert_allclose(dyn.gravity_torque(q), d.qfrc_bias, atol=1e-8)
+
+
+def test_rim_point_jacobian_by_finite_differences(scene):
+    dyn = Dynamics(scene.pin_model)
+    rng = np.random.default_rng(3)
+    q = Q_HOME + rng.normal(0.0, 0.2, 7)
+    offset_in_peg = np.array([0.01, 0.0, 0.0])
+
+    def rim(qq: np.ndarray) -> np.ndarray:
+        p, r = dyn.peg_pose(qq)
+        return p + r @ offset_in_peg
+
+    p, r = dyn.peg_pose(q)
+    jac = rim_point_jacobian(dyn.peg_jacobian(q), r @ offset_in_peg)
+    eps = 1e-7
+    numeric = np.column_stack(
+        [(rim(q + eps * np.eye(7)[i]) - rim(q - eps * np.eye(7)[i])) / (2 * eps) for i in range(7)]
+    )
+    np.testing.assert_allclose(jac[:3], numeric, atol=1e-7)
+
+
+def test_inverse_kinematics_puts_the_peg_vertical_over_a_point(scene):
+    dyn = Dynamics(scene.pin_model)
+    target = np.array([0.61, -0.012, 0.23])
+    q = dyn.solve_ik(target, PEG_DOWN_ROTATION, Q_HOME)
+    p, r = dyn.peg_pose(q)
+    np.testing.assert_allclose(p, target, atol=1e-8)
+    assert np.degrees(np.linalg.norm(pin.log3(r @ PEG_DOWN_ROTATION.T))) < 1e-6
+    assert np.linalg.cond(dyn.peg_jacobian(q)) < 20.0
+    low, high = scene.mj_model.jnt_range.T
+    assert np.all((q > low) & (q < high))
+
+
+def test_ik_reports_an_unreachable_target(scene):
+    from peg_search.errors import PegSearchError
+
+    dyn = Dynamics(scene.pin_model)
+    with pytest.raises(PegSearchError, match="did not converge"):
+        dyn.solve_ik(np.array([3.0, 0.0, 0.2]), PEG_DOWN_ROTATION, Q_HOME, max_iterations=50)
