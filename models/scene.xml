@@ -5,7 +5,10 @@
   Contact settings (DESIGN.md section 3, measured on MuJoCo 4.0.1): implicitfast, elliptic cones,
   Newton, condim 3, friction 0.4, solref "0.002 1", solimp "0.95 0.99 0.0005 0.5 2". The hole is a
   ring of boxes (a convex mesh would fill it in); the peg is a convex prism mesh, not a primitive
-  cylinder (whose contacts against box edges can get flipped normals in 4.0.1).
+  cylinder (whose contacts against box edges can get flipped normals in 4.0.1). Measured here: the
+  native convex collision (nativeccd) also gives mesh-box contacts whose normals point into the
+  plate (up to 9 N) while the peg slides over a box edge, so the scene uses libccd; multi-contact
+  CCD is off too (one contact per box pair suffices for the tilt and costs a third of the time).
 
   The generated parts hold peg_search.geometry's output for the default SceneConfig; other geometry
   is applied from Python through MjSpec (peg_search.model.load_scene).
@@ -13,7 +16,9 @@
 <mujoco model="peg_search_scene">
   <include file="iiwa14.xml"/>
 
-  <option timestep="0.001" integrator="implicitfast" cone="elliptic" solver="Newton"/>
+  <option timestep="0.001" integrator="implicitfast" cone="elliptic" solver="Newton">
+    <flag nativeccd="disable" multiccd="disable"/>
+  </option>
 
   <visual>
     <global offwidth="1280" offheight="720"/>

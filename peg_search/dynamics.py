@@ -17,15 +17,11 @@ import numpy as np
 import pinocchio as pin
 
 from peg_search.errors import PegSearchError
-from peg_search.model import PEG_TIP_FRAME
+from peg_search.frames import PEG_TIP_FRAME
 
-__all__ = ["PEG_DOWN_ROTATION", "Dynamics", "PegKinematics", "rim_point_jacobian", "skew"]
+__all__ = ["Dynamics", "PegKinematics", "rim_point_jacobian", "skew"]
 
 _WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-
-#: Rotation of {P} in {W} with the peg pointing straight down (z of {P} along -z of {W}).
-PEG_DOWN_ROTATION = np.diag([-1.0, 1.0, -1.0])
-PEG_DOWN_ROTATION.setflags(write=False)
 
 
 class PegKinematics(NamedTuple):

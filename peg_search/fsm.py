@@ -144,6 +144,7 @@ class InsertionFsm:
         self.aligned_at_start = False
         self.search_start: float | None = None
         self.insert_start: float | None = None
+        self._reset_from: np.ndarray | None = None
         self._state = State.APPROACH
         self._enter(State.APPROACH, 0.0)
 

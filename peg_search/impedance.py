@@ -13,8 +13,9 @@ import numpy as np
 import pinocchio as pin
 
 from peg_search.config import check_finite
-from peg_search.dynamics import PEG_DOWN_ROTATION, Dynamics, skew
+from peg_search.dynamics import Dynamics, skew
 from peg_search.errors import InvalidParameterError
+from peg_search.frames import PEG_DOWN_ROTATION
 
 __all__ = [
     "PEG_DOWN_RPY",
@@ -75,12 +76,6 @@ class ImpedanceGains:
         for name in ("null_stiffness", "null_damping", "max_position_error"):
             if check_finite(name, getattr(self, name)) < 0.0:
                 raise InvalidParameterError(name, getattr(self, name), "a finite number >= 0")
-
-    def replace(self, **changes: object) -> ImpedanceGains:
-        """A copy with some fields changed."""
-        values = {k: getattr(self, k) for k in self.__dataclass_fields__}
-        values.update(changes)
-        return ImpedanceGains(**values)  # type: ignore[arg-type]
 
 
 @dataclass(frozen=True)

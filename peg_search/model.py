@@ -25,27 +25,15 @@ import pinocchio as pin
 
 from peg_search.config import SceneConfig
 from peg_search.errors import ModelError
+from peg_search.frames import ARM_JOINTS, PEG_TIP_FRAME
 from peg_search.geometry import peg_inertia, peg_vertices, plate_boxes
 
-__all__ = [
-    "ARM_JOINTS",
-    "DEFAULT_SCENE",
-    "MODELS_DIR",
-    "PEG_TIP_FRAME",
-    "Scene",
-    "load_scene",
-]
+__all__ = ["DEFAULT_SCENE", "MODELS_DIR", "Scene", "load_scene"]
 
 #: Folder of the MJCF files; ``PEG_SEARCH_MODELS`` overrides it.
 MODELS_DIR = Path(os.environ.get("PEG_SEARCH_MODELS", Path(__file__).resolve().parent.parent / "models"))
 #: The default scene file.
 DEFAULT_SCENE = MODELS_DIR / "scene.xml"
-#: Names of the seven arm joints, base to flange.
-ARM_JOINTS = tuple(f"iiwa_joint_{i}" for i in range(1, 8))
-#: Name of the site (MuJoCo) and frame (Pinocchio) {P}: the centre of the peg's end face.
-PEG_TIP_FRAME = "peg_tip"
-#: Name of the site {H}: the centre of the hole's top (the simulator's truth, never the robot's).
-HOLE_FRAME = "hole_top"
 
 #: Contact parameters shared by the peg and the plate (DESIGN.md section 3).
 CONTACT_ATTRIBUTES = 'condim="3" solref="0.002 1" solimp="0.95 0.99 0.0005 0.5 2"'

@@ -11,7 +11,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from peg_search.config import SceneConfig
-from peg_search.dynamics import PEG_DOWN_ROTATION, Dynamics
+from peg_search.dynamics import Dynamics
+from peg_search.frames import PEG_DOWN_ROTATION
 from peg_search.impedance import ImpedanceController
 from peg_search.model import Scene, load_scene
 from peg_search.sensing import SensorNoise

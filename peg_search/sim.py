@@ -22,7 +22,8 @@ import mujoco
 import numpy as np
 
 from peg_search.errors import DivergenceError
-from peg_search.model import ARM_JOINTS, HOLE_FRAME, PEG_TIP_FRAME, Scene
+from peg_search.frames import ARM_JOINTS, HOLE_FRAME, PEG_TIP_FRAME
+from peg_search.model import Scene
 from peg_search.sensing import Observation, SensorNoise
 
 __all__ = ["ContactReport", "ControlLaw", "Simulator"]

@@ -98,7 +98,12 @@ class TrialConfig:
     def to_dict(self) -> dict[str, Any]:
         """Every parameter, as plain JSON-able values (units as in the fields)."""
         d = dataclasses.asdict(self)
-        d["strategy"] = dataclasses.asdict(self.strategy) if dataclasses.is_dataclass(self.strategy) else None
+        strategy = self.strategy
+        d["strategy"] = (
+            dataclasses.asdict(strategy)
+            if dataclasses.is_dataclass(strategy) and not isinstance(strategy, type)
+            else None
+        )
         return d
 
 

@@ -27,7 +27,7 @@ class Driver:
         self.rig = rig
         self.command: Command | None = None
 
-    def law(self, obs):  # noqa: ANN001, ANN201
+    def law(self, obs):
         return self.rig.controller.torque(obs.q, obs.dq, self.command)
 
     def run(self, command: Command, seconds: float, each: Callable[[], None] | None = None) -> None:
@@ -39,7 +39,7 @@ class Driver:
                 each()
         self.rig.sim.check()
 
-    def press(self, xy: np.ndarray, force: float = 5.0, gains: ImpedanceGains = PRESS_GAINS, **kw) -> Command:  # noqa: ANN003
+    def press(self, xy: np.ndarray, force: float = 5.0, gains: ImpedanceGains = PRESS_GAINS, **kw) -> Command:
         z = self.rig.scene.config.hole_position[2]
         return Command(
             np.array([xy[0], xy[1], z]), PEG_DOWN_RPY, gains, wrench_ff_in_world=[0, 0, -force, 0, 0, 0], **kw

@@ -7,8 +7,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from peg_search.dynamics import PEG_DOWN_ROTATION, Dynamics, rim_point_jacobian
-from peg_search.model import ARM_JOINTS, PEG_TIP_FRAME
+from peg_search.dynamics import Dynamics, rim_point_jacobian
+from peg_search.frames import ARM_JOINTS, PEG_DOWN_ROTATION, PEG_TIP_FRAME
 from peg_search.rig import Q_HOME
 
 
@@ -59,7 +59,7 @@ def test_rim_point_jacobian_by_finite_differences(scene):
         p, r = dyn.peg_pose(qq)
         return p + r @ offset_in_peg
 
-    p, r = dyn.peg_pose(q)
+    _p, r = dyn.peg_pose(q)
     jac = rim_point_jacobian(dyn.peg_jacobian(q), r @ offset_in_peg)
     eps = 1e-7
     numeric = np.column_stack(

@@ -10,6 +10,7 @@ press force until it drops (o_i).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import ClassVar, Literal, NamedTuple
@@ -255,7 +256,8 @@ class TiltSearch(SearchStrategy):
         self._peg_centre = context.position_start_in_world[:2].copy()
         c = self.config
         gains = context.press_gains
-        self._tilt_gains = gains.replace(
+        self._tilt_gains = dataclasses.replace(
+            gains,
             stiffness_rotation=(c.rotational_stiffness, c.rotational_stiffness, gains.stiffness_rotation[2]),
             damping_rotation_in_tool=(
                 c.rotational_damping,

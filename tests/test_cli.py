@@ -1,0 +1,52 @@
+"""The command line: a real trial, its JSON line, and bad input as one line with exit code 2."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from peg_search.cli import main
+
+
+def test_the_papers_fig8_trial_succeeds(tmp_path, capsys):
+    code = main(["trial", "--dr", "6.6", "--theta", "-137", "--out", str(tmp_path / "fig8"), "--json"])
+    assert code == 0
+    payload = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    for key in ("method", "dr_mm", "theta_deg", "success", "outcome", "search_time_s", "search_length_cm",
+                "cycle_time_s", "direction_error_deg"):  # fmt: skip
+        assert key in payload
+    assert payload["success"] and payload["method"] == "tilt"
+    assert payload["direction_error_deg"] < 3.0
+    assert (tmp_path / "fig8" / "log.npz").is_file() and (tmp_path / "fig8" / "trial.json").is_file()
+
+
+def test_human_summary_names_the_outcome(tmp_path, capsys):
+    assert main(["trial", "--dr", "0.2", "--out", str(tmp_path / "a")]) == 0
+    out = capsys.readouterr().out
+    assert "aligned" in out and "success" in out and "T_s" in out
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["--dr", "abc"], "--dr"),
+        (["--dr", "nan"], "--dr"),
+        (["--dr", "inf"], "--dr"),
+        (["--dr", "-1"], "--dr"),
+        (["--dr", "20.5"], "--dr"),
+        (["--theta", "nan"], "--theta"),
+        (["--clearance", "0"], "--clearance"),
+        (["--clearance", "-1"], "--clearance"),
+        (["--method", "zigzag"], "tilt"),
+        (["--peg-radius", "0"], "--peg-radius"),
+        (["--bogus"], "--bogus"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_code_2(args, needle, capsys):
+    assert main(["trial", *args]) == 2
+    captured = capsys.readouterr()
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1, captured.err
+    assert lines[0].startswith("error: ") and needle in lines[0]
+    assert "Traceback" not in captured.err + captured.out

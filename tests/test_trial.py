@@ -1,0 +1,71 @@
+"""The trial runner: determinism, what it saves, the aligned start, and its input checks."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from peg_search.errors import GeometryError, InvalidParameterError, UnknownNameError
+from peg_search.trial import STATE_NAMES, TrialConfig, run_trial, save_trial
+
+
+def test_the_same_trial_twice_gives_identical_numbers():
+    config = TrialConfig(dr=0.008, theta=math.radians(100.0))
+    a, b = run_trial(config), run_trial(config)
+    assert a.metrics == b.metrics
+    assert a.log.timeline == b.log.timeline
+    np.testing.assert_array_equal(a.log.q, b.log.q)
+
+
+def test_saved_log_and_metadata(tmp_path):
+    config = TrialConfig(dr=0.0003, theta=0.3)  # aligned: short
+    result = run_trial(config)
+    folder = save_trial(result, config, tmp_path / "t")
+    meta = json.loads((folder / "trial.json").read_text())
+    assert meta["result"]["outcome"] == result.outcome
+    assert meta["config"]["dr"] == config.dr and meta["config"]["scene"]["clearance"] == 0.001
+    assert set(meta["versions"]) >= {"peg_search", "mujoco", "pinocchio", "numpy", "python"}
+    with np.load(folder / "log.npz") as log:
+        assert log["q"].shape == (len(log["t"]), 7)
+        assert tuple(log["state_names"]) == STATE_NAMES
+        assert np.all(np.diff(log["t"]) > 0)
+        np.testing.assert_array_equal(log["position_peg_in_world"], result.log.position_peg_in_world)
+
+
+def test_an_aligned_start_inserts_without_search():
+    result = run_trial(TrialConfig(dr=0.0003, theta=1.0))
+    assert result.metrics.success
+    assert "no search" in result.reason
+    assert [s for _, s in result.log.timeline] == ["Approach", "Insert", "Finish"]
+    assert result.metrics.search_time_s == 0.0
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "error", "name"),
+    [
+        ({"dr": -0.001}, InvalidParameterError, "dr"),
+        ({"dr": 0.0205}, GeometryError, "dr"),
+        ({"dr": float("nan")}, InvalidParameterError, "dr"),
+        ({"theta": float("inf")}, InvalidParameterError, "theta"),
+        ({"time_limit": 0.0}, InvalidParameterError, "time_limit"),
+    ],
+)
+def test_bad_trial_configs(kwargs, error, name):
+    with pytest.raises(error) as info:
+        TrialConfig(**kwargs)
+    assert info.value.name == name
+
+
+def test_unknown_method_lists_the_known():
+    with pytest.raises(UnknownNameError, match=r"known are .*tilt"):
+        TrialConfig(method="zigzag")
+
+
+def test_time_limit_ends_a_trial_as_timeout():
+    result = run_trial(TrialConfig(dr=0.010, theta=0.0, time_limit=2.0))
+    assert result.outcome == "timeout" and not result.metrics.success
+    assert result.sim_time_s == pytest.approx(2.0, abs=0.03)
+    assert result.log.timeline[-1][1] == "Fail"
