@@ -31,7 +31,7 @@ def _print_json(payload: object) -> None:
 def trial(
     dr: Annotated[float, typer.Option(help="Distance of the hole from the peg's start [mm].")] = 6.6,
     theta: Annotated[float, typer.Option(help="Direction of the displacement [deg], -360..360.")] = -137.0,
-    method: Annotated[str, typer.Option(help="Search strategy: tilt.")] = "tilt",
+    method: Annotated[str, typer.Option(help="Search strategy: tilt, spiral or lissajous.")] = "tilt",
     clearance: Annotated[float, typer.Option(help="Diametral clearance of the hole [mm].")] = 1.0,
     peg_radius: Annotated[float, typer.Option("--peg-radius", help="Peg radius [mm].")] = 10.0,
     time_limit: Annotated[float, typer.Option("--time-limit", help="Time limit of the trial [s].")] = 150.0,
@@ -39,6 +39,15 @@ def trial(
         str, typer.Option(help="Chord geometry: exact (two radii) or equal (paper).")
     ] = "exact",
     retries: Annotated[int, typer.Option(help="Resets allowed after a failure (paper: 0).")] = 0,
+    spiral_pitch: Annotated[float, typer.Option(help="Spiral: gap between turns [mm].")] = 0.8,
+    spiral_speed: Annotated[
+        float,
+        typer.Option(help="Spiral: angular speed [rad/s] (mode angular) or path speed [mm/s] (linear)."),
+    ] = 0.8,
+    spiral_mode: Annotated[
+        str, typer.Option(help="Spiral: constant 'angular' or 'linear' speed.")
+    ] = "angular",
+    lissajous_speed: Annotated[float, typer.Option(help="Lissajous: mean path speed [mm/s].")] = 20.0,
     seed: Annotated[int, typer.Option(help="Seed of everything random.")] = 0,
     out: Annotated[Path | None, typer.Option(help="Folder for log.npz and trial.json.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the result as one JSON line.")] = False,
@@ -50,7 +59,8 @@ def trial(
 
     config = trial_config(
         method=method, dr_mm=dr, theta_deg=theta, clearance_mm=clearance, peg_radius_mm=peg_radius,
-        time_limit_s=time_limit, seed=seed, geometry=geometry, retries=retries,
+        time_limit_s=time_limit, seed=seed, geometry=geometry, retries=retries, spiral_pitch_mm=spiral_pitch,
+        spiral_speed=spiral_speed, spiral_mode=spiral_mode, lissajous_speed_mm_s=lissajous_speed,
     )  # fmt: skip
     if config.aligned and not as_json:
         console.print(

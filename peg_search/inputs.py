@@ -12,6 +12,8 @@ from peg_search.config import SceneConfig
 from peg_search.errors import InvalidParameterError, UnknownNameError
 from peg_search.fsm import FsmConfig
 from peg_search.strategies import STRATEGIES
+from peg_search.strategies.lissajous import LissajousConfig
+from peg_search.strategies.spiral import SpiralConfig
 from peg_search.strategies.tilt import TiltConfig
 from peg_search.trial import TrialConfig
 
@@ -66,6 +68,10 @@ def trial_config(
     seed: int = 0,
     geometry: str = "exact",
     retries: int = 0,
+    spiral_pitch_mm: float = 0.8,
+    spiral_speed: float = 0.8,
+    spiral_mode: str = "angular",
+    lissajous_speed_mm_s: float = 20.0,
 ) -> TrialConfig:
     """A :class:`TrialConfig` from the ``peg-search trial`` flags.
 
@@ -86,7 +92,26 @@ def trial_config(
     if retries < 0:
         raise InvalidParameterError("--retries", retries, "an integer >= 0")
     scene = SceneConfig(peg_radius=peg_radius * 1e-3, clearance=clearance * 1e-3)
-    strategy = TiltConfig(geometry=geometry) if method == "tilt" else None  # type: ignore[arg-type]
+    strategy: object
+    if method == "tilt":
+        strategy = TiltConfig(geometry=geometry)  # type: ignore[arg-type]
+    elif method == "spiral":
+        pitch = finite(
+            "--spiral-pitch", spiral_pitch_mm, 0.0, clearance, unit="mm (below the clearance)",
+            low_open=True, high_open=True,
+        )  # fmt: skip
+        if spiral_mode not in ("angular", "linear"):
+            raise UnknownNameError("--spiral-mode", spiral_mode, ("angular", "linear"))
+        unit = "rad/s" if spiral_mode == "angular" else "mm/s"
+        speed = finite("--spiral-speed", spiral_speed, 0.0, unit=unit, low_open=True)
+        strategy = SpiralConfig(
+            pitch=pitch * 1e-3,
+            speed=speed if spiral_mode == "angular" else speed * 1e-3,
+            mode=spiral_mode,  # type: ignore[arg-type]
+        )
+    else:
+        speed = finite("--lissajous-speed", lissajous_speed_mm_s, 0.0, unit="mm/s", low_open=True)
+        strategy = LissajousConfig(speed=speed * 1e-3)
     return TrialConfig(
         method=method,
         dr=dr * 1e-3,

@@ -41,6 +41,10 @@ def test_human_summary_names_the_outcome(tmp_path, capsys):
         (["--method", "zigzag"], "tilt"),
         (["--peg-radius", "0"], "--peg-radius"),
         (["--bogus"], "--bogus"),
+        (["--method", "spiral", "--spiral-pitch", "1.0"], "--spiral-pitch"),
+        (["--method", "spiral", "--spiral-speed", "0"], "--spiral-speed"),
+        (["--method", "spiral", "--spiral-mode", "wobbly"], "angular"),
+        (["--method", "lissajous", "--lissajous-speed", "-2"], "--lissajous-speed"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_code_2(args, needle, capsys):

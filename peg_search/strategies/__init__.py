@@ -6,20 +6,30 @@ from collections.abc import Callable
 
 from peg_search.errors import UnknownNameError
 from peg_search.strategies.base import SearchAction, SearchContext, SearchStrategy
+from peg_search.strategies.lissajous import LissajousConfig, LissajousSearch
+from peg_search.strategies.spiral import SpiralConfig, SpiralSearch
 from peg_search.strategies.tilt import TiltConfig, TiltSearch
 
 __all__ = [
     "STRATEGIES",
+    "LissajousConfig",
+    "LissajousSearch",
     "SearchAction",
     "SearchContext",
     "SearchStrategy",
+    "SpiralConfig",
+    "SpiralSearch",
     "TiltConfig",
     "TiltSearch",
     "make_strategy",
 ]
 
 #: Registry of strategy factories by name.
-STRATEGIES: dict[str, Callable[..., SearchStrategy]] = {TiltSearch.name: TiltSearch}
+STRATEGIES: dict[str, Callable[..., SearchStrategy]] = {
+    TiltSearch.name: TiltSearch,
+    SpiralSearch.name: SpiralSearch,
+    LissajousSearch.name: LissajousSearch,
+}
 
 
 def make_strategy(name: str, config: object | None = None) -> SearchStrategy:

@@ -1,0 +1,93 @@
+"""A Lissajous blind search (the paper's Fig. 1c): a dense Lissajous figure on the plate.
+
+.. math:: x = A \\sin(a\\,\\omega t), \\qquad y = A \\sin(b\\,\\omega t)
+
+about the hole estimate, with coprime a, b = a + 1 (a closed curve through the centre). The default
+A = 15.5 mm covers the paper's displacements (up to 15 mm) and a = 40 leaves no point of the disc
+farther than 0.42 mm from the curve, under the 0.5 mm radial clearance, so the curve cannot miss the
+hole. It is traversed at a constant mean path speed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cached_property
+from typing import ClassVar
+
+import numpy as np
+
+from peg_search.config import check_positive
+from peg_search.errors import InvalidParameterError
+from peg_search.strategies.blind import BlindPathSearch
+
+__all__ = ["LissajousConfig", "LissajousSearch", "lissajous_cycle_length"]
+
+
+@dataclass(frozen=True)
+class LissajousConfig:
+    """Parameters of the Lissajous search.
+
+    Attributes:
+        amplitude: A, half-width of the square the curve fills [m].
+        frequency_a: a, the x frequency in cycles per period [-].
+        frequency_b: b, the y frequency in cycles per period [-] (coprime with a).
+        speed: Mean path speed [m/s].
+        cycles: Number of periods before the search gives up [-].
+    """
+
+    amplitude: float = 0.0155
+    frequency_a: int = 40
+    frequency_b: int = 41
+    speed: float = 0.02
+    cycles: float = 1.0
+
+    def __post_init__(self) -> None:
+        check_positive("amplitude", self.amplitude, "[m]")
+        check_positive("speed", self.speed, "[m/s]")
+        check_positive("cycles", self.cycles)
+        for name in ("frequency_a", "frequency_b"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or value < 1:
+                raise InvalidParameterError(name, value, "an integer >= 1")
+        if math.gcd(self.frequency_a, self.frequency_b) != 1:
+            raise InvalidParameterError(
+                "frequency_b", self.frequency_b, f"an integer coprime with {self.frequency_a}"
+            )
+
+
+def lissajous_cycle_length(config: LissajousConfig, samples: int = 200_000) -> float:
+    """Length of one period of the curve [m], by summing a fine polyline."""
+    tau = np.linspace(0.0, 2.0 * math.pi, samples)
+    a, b, amp = config.frequency_a, config.frequency_b, config.amplitude
+    x, y = amp * np.sin(a * tau), amp * np.sin(b * tau)
+    return float(np.sum(np.hypot(np.diff(x), np.diff(y))))
+
+
+class LissajousSearch(BlindPathSearch):
+    """Blind Lissajous search about the hole estimate at the press force."""
+
+    name: ClassVar[str] = "lissajous"
+    phase: ClassVar[str] = "Lissajous"
+    phases: ClassVar[tuple[str, ...]] = ("Lissajous",)
+
+    def __init__(self, config: LissajousConfig | None = None) -> None:
+        self.config = config or LissajousConfig()
+
+    @cached_property
+    def omega(self) -> float:
+        """Rate of the curve parameter that gives the mean path speed [rad/s]."""
+        return 2.0 * math.pi * self.config.speed / lissajous_cycle_length(self.config)
+
+    @property
+    def duration(self) -> float:
+        """Time of ``cycles`` periods [s]."""
+        return self.config.cycles * 2.0 * math.pi / self.omega
+
+    def path(self, time: float) -> tuple[np.ndarray, np.ndarray]:
+        """Offset (A sin a w t, A sin b w t) [m] and its velocity [m/s]."""
+        c, w = self.config, self.omega
+        ta, tb = c.frequency_a * w * time, c.frequency_b * w * time
+        offset = c.amplitude * np.array([math.sin(ta), math.sin(tb)])
+        velocity = c.amplitude * w * np.array([c.frequency_a * math.cos(ta), c.frequency_b * math.cos(tb)])
+        return offset, velocity
