@@ -98,6 +98,21 @@ class Dynamics:
             nle.copy(),
         )
 
+    def peg_terms(
+        self, q: np.ndarray, dq: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The 1 kHz law's terms: {P}'s position and rotation in {W}, its Jacobian, and C dq + g.
+
+        Runs the same algorithms as :meth:`peg_kinematics` but returns Pinocchio's own buffers
+        without copies: they are valid until the next call.
+        """
+        model, data = self.model, self.data
+        pin.computeJointJacobians(model, data, q)
+        placement = pin.updateFramePlacement(model, data, self.peg_frame_id)
+        jacobian = pin.getFrameJacobian(model, data, self.peg_frame_id, _WORLD_ALIGNED)
+        nle = pin.nonLinearEffects(model, data, q, dq)
+        return placement.translation, placement.rotation, jacobian, nle
+
     def peg_pose(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Forward kinematics of {P}: (position in {W} [m], rotation {P} to {W})."""
         pin.framesForwardKinematics(self.model, self.data, q)

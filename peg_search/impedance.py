@@ -11,9 +11,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg.lapack import dposv as _dposv
 
 from peg_search.config import check_finite
-from peg_search.dynamics import Dynamics, skew
+from peg_search.dynamics import Dynamics
 from peg_search.errors import InvalidParameterError
 from peg_search.frames import PEG_DOWN_ROTATION
 
@@ -172,40 +173,71 @@ class ImpedanceController:
     def __init__(self, dynamics: Dynamics, torque_limit: np.ndarray, q_null: np.ndarray) -> None:
         self.dynamics = dynamics
         self.torque_limit = np.asarray(torque_limit, dtype=float).copy()
+        self._negative_limit = -self.torque_limit
         self.q_null = np.asarray(q_null, dtype=float).copy()
-        self._eye = np.eye(dynamics.model.nv)
+        self._command: Command | None = None
+        self._wrench = np.zeros(6)
+
+    def _prepare(self, command: Command) -> None:
+        """Turn a new command into the arrays the 1 kHz loop needs (once per 50 Hz command)."""
+        g = command.gains
+        self._command = command
+        self._k_translation = np.array(g.stiffness_translation)
+        self._k_rotation = tuple(float(k) for k in g.stiffness_rotation)
+        self._d_translation = np.array(g.damping_translation)
+        self._d_rotation = np.array(g.damping_rotation_in_tool)
+        self._max_error = g.max_position_error
+        self._rpy_d = tuple(float(a) for a in command.rpy_d)
+        self._q_null = self.q_null if command.q_null is None else np.asarray(command.q_null)
+        self._k_null, self._d_null = g.null_stiffness, g.null_damping
+        self._force_ff = np.asarray(command.wrench_ff_in_world[:3])
+        self._moment_ff = np.asarray(command.wrench_ff_in_world[3:])
+        self._has_ff = bool(np.any(command.wrench_ff_in_world))
 
     def torque(self, q: np.ndarray, dq: np.ndarray, command: Command) -> np.ndarray:
-        """The commanded joint torque tau [N m] at (q, dq), saturated at the limits."""
-        kin = self.dynamics.peg_kinematics(q, dq)
-        gains = command.gains
-        rotation = kin.rotation_peg_to_world
-        rpy = rpy_of(rotation)
-        error_position = command.position_d_in_world - kin.position_peg_in_world
-        error_norm = math.sqrt(error_position @ error_position)
-        if error_norm > gains.max_position_error:
-            error_position *= gains.max_position_error / error_norm
-        error_rpy = wrap_angle(command.rpy_d - rpy)
-        moment_stiffness = np.linalg.solve(
-            euler_rate_matrix(rpy).T, np.asarray(gains.stiffness_rotation) * error_rpy
+        """The commanded joint torque tau [N m] at (q, dq), saturated at the limits.
+
+        Written for the 1 kHz loop: the per-command arrays are prepared once per command, T^-T is
+        applied in closed form, and the null-space projection is one Cholesky solve of J J^T.
+        ``tests/test_impedance.py`` holds it equal to the equation as written.
+        """
+        if command is not self._command:
+            self._prepare(command)
+        position, rotation, jacobian, nonlinear = self.dynamics.peg_terms(q, dq)
+        twist = jacobian @ dq
+        wrench = self._wrench
+        # translation: saturated spring and damper
+        error = command.position_d_in_world - position
+        norm2 = float(error @ error)
+        if norm2 > self._max_error * self._max_error:
+            error *= self._max_error / math.sqrt(norm2)
+        wrench[:3] = self._k_translation * error + self._d_translation * (
+            command.twist_d_in_world[:3] - twist[:3]
         )
-        twist_error = command.twist_d_in_world - kin.twist_peg_in_world
-        damping_rotation = rotation @ (np.asarray(gains.damping_rotation_in_tool)[:, None] * rotation.T)
-        wrench = np.concatenate(
-            [
-                np.asarray(gains.stiffness_translation) * error_position
-                + np.asarray(gains.damping_translation) * twist_error[:3],
-                moment_stiffness + damping_rotation @ twist_error[3:],
-            ]
-        )
-        jacobian = kin.jacobian_peg_in_world
-        # Feed-forward wrench F at {a}: J_a^T F = J_P^T [f; m + r x f], r from {P} to {a} in {W}.
-        force_ff = command.wrench_ff_in_world[:3]
-        offset = rotation @ command.point_ff_in_peg
-        wrench[:3] += force_ff
-        wrench[3:] += command.wrench_ff_in_world[3:] + skew(offset) @ force_ff
-        q_null = self.q_null if command.q_null is None else command.q_null
-        posture = gains.null_stiffness * (q_null - q) - gains.null_damping * dq
-        null_projector = self._eye - jacobian.T @ np.linalg.solve(jacobian @ jacobian.T, jacobian)
-        tau = kin.nonlinear_torque + jacobian.T @ wrench + null_projector @ posture
-        return np.clip(tau, -self.torque_limit, self.torque_limit)
+        # rotation: A^-T(phi) K_p (phi_d - phi), with T^T m = k solved in closed form
+        roll, pitch, yaw = pin.rpy.matrixToRpy(rotation)
+        kr = self._k_rotation
+        rd = self._rpy_d
+        k_x = kr[0] * ((rd[0] - roll + math.pi) % (2.0 * math.pi) - math.pi)
+        k_y = kr[1] * ((rd[1] - pitch + math.pi) % (2.0 * math.pi) - math.pi)
+        k_z = kr[2] * ((rd[2] - yaw + math.pi) % (2.0 * math.pi) - math.pi)
+        cy, sy = math.cos(yaw), math.sin(yaw)
+        u = (k_x + math.sin(pitch) * k_z) / math.cos(pitch)
+        omega_error = command.twist_d_in_world[3:] - twist[3:]
+        wrench[3:] = rotation @ (self._d_rotation * (rotation.T @ omega_error))
+        wrench[3] += cy * u - sy * k_y
+        wrench[4] += sy * u + cy * k_y
+        wrench[5] += k_z
+        if self._has_ff:  # F at {a}: J_a^T F = J_P^T [f; m + r x f], r from {P} to {a} in {W}
+            f = self._force_ff
+            r = rotation @ command.point_ff_in_peg
+            wrench[:3] += f
+            wrench[3:] += self._moment_ff
+            wrench[3] += r[1] * f[2] - r[2] * f[1]
+            wrench[4] += r[2] * f[0] - r[0] * f[2]
+            wrench[5] += r[0] * f[1] - r[1] * f[0]
+        # null space: (I - J^+ J) posture = posture - J^T (J J^T)^-1 J posture
+        posture = self._k_null * (self._q_null - q) - self._d_null * dq
+        _, projected, _ = _dposv(jacobian @ jacobian.T, jacobian @ posture)
+        tau = nonlinear + jacobian.T @ (wrench - projected) + posture
+        return np.minimum(np.maximum(tau, self._negative_limit), self.torque_limit)

@@ -80,6 +80,12 @@ class Simulator:
         self._peg_site = model.site(PEG_TIP_FRAME).id
         self._hole_site = model.site(HOLE_FRAME).id
         self._force6 = np.zeros(6)
+        # Read-only views of the sensed quantities, for the 1 kHz law (no copies per step).
+        d = self._data
+        self._views = (d.qpos[:7], d.qvel[:7], d.qfrc_constraint[:7])
+        for view in self._views:
+            view.flags.writeable = False
+        self.last_observation: Observation | None = None
 
     @property
     def time(self) -> float:
@@ -108,10 +114,20 @@ class Simulator:
         return Observation(float(d.time), q, dq, tau_ext)
 
     def step(self, law: ControlLaw) -> np.ndarray:
-        """Advance one timestep under ``law``; returns the applied torque [N m]."""
+        """Advance one timestep under ``law``; returns the applied torque [N m].
+
+        Without sensor noise the law gets live read-only views of q, dq and tau_ext, valid during
+        the call (the observation is kept as :attr:`last_observation` until the next step).
+        """
         m, d = self.model, self._data
         mujoco.mj_step1(m, d)
-        tau = law(self.observe())
+        if self.noise.active:
+            obs = self.observe()
+        else:
+            q, dq, tau_ext = self._views
+            obs = Observation(d.time, q, dq, tau_ext)
+        self.last_observation = obs
+        tau = law(obs)
         d.ctrl[:] = tau
         mujoco.mj_step2(m, d)
         return tau

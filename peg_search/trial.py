@@ -294,11 +294,14 @@ class TrialRunner:
                 return True
             self._command[:] = [command]
             state_index = STATE_NAMES.index(fsm.state)
+            buffers = self.buffers
             for _ in range(self.steps_per_tick):
                 if self._step % log_every == 0:
-                    obs = sim.observe()
-                    self.buffers.add(obs, law(obs), sim.peg_pose(), state_index, command)
-                sim.step(law)
+                    pose = sim.peg_pose()  # of the state the step starts from
+                    tau = sim.step(law)
+                    buffers.add(sim.last_observation, tau, pose, state_index, command)  # type: ignore[arg-type]
+                else:
+                    sim.step(law)
                 self._step += 1
             sim.check()
         except DivergenceError as exc:

@@ -74,3 +74,67 @@ def test_torque_is_saturated_at_the_joint_limits():
     tau = rig.controller.torque(obs.q, obs.dq, command)
     assert np.all(np.abs(tau) <= rig.sim.torque_limit)
     assert np.sum(np.isclose(np.abs(tau), rig.sim.torque_limit)) >= 3
+
+
+def _reference_torque(controller, q, dq, command):
+    """The law exactly as the docstring writes it, with plain linear algebra."""
+    from peg_search.dynamics import skew
+
+    kin = controller.dynamics.peg_kinematics(q, dq)
+    g = command.gains
+    r = kin.rotation_peg_to_world
+    rpy = rpy_of(r)
+    e = command.position_d_in_world - kin.position_peg_in_world
+    if np.linalg.norm(e) > g.max_position_error:
+        e = e * g.max_position_error / np.linalg.norm(e)
+    e_rpy = wrap_angle(command.rpy_d - rpy)
+    a_inv_t = np.linalg.inv(euler_rate_matrix(rpy)).T
+    v_err = command.twist_d_in_world - kin.twist_peg_in_world
+    d_rot = r @ np.diag(g.damping_rotation_in_tool) @ r.T
+    wrench = np.concatenate(
+        [np.diag(g.stiffness_translation) @ e + np.diag(g.damping_translation) @ v_err[:3],
+         a_inv_t @ np.diag(g.stiffness_rotation) @ e_rpy + d_rot @ v_err[3:]]
+    )  # fmt: skip
+    j = kin.jacobian_peg_in_world
+    offset = r @ command.point_ff_in_peg
+    j_a = j.copy()
+    j_a[:3] -= skew(offset) @ j[3:]
+    q0 = controller.q_null if command.q_null is None else command.q_null
+    null = np.eye(7) - np.linalg.pinv(j) @ j
+    tau = (
+        kin.nonlinear_torque
+        + j_a.T @ command.wrench_ff_in_world
+        + j.T @ wrench
+        + null @ (g.null_stiffness * (q0 - q) - g.null_damping * dq)
+    )
+    return np.clip(tau, -controller.torque_limit, controller.torque_limit)
+
+
+def test_fast_law_equals_the_equation_at_random_states():
+    rig = Rig.build()
+    rng = np.random.default_rng(5)
+    from peg_search.rig import Q_HOME
+
+    for _ in range(30):
+        q = Q_HOME + rng.normal(0, 0.3, 7)
+        dq = rng.normal(0, 0.5, 7)
+        gains = ImpedanceGains(
+            stiffness_translation=tuple(rng.uniform(0, 3000, 3)),
+            stiffness_rotation=tuple(rng.uniform(0, 1000, 3)),
+            damping_translation=tuple(rng.uniform(0, 200, 3)),
+            damping_rotation_in_tool=tuple(rng.uniform(0, 30, 3)),
+            null_stiffness=float(rng.uniform(0, 10)),
+            max_position_error=float(rng.uniform(0.001, 0.1)),
+        )
+        command = Command(
+            rng.normal([0.6, 0, 0.25], 0.02),
+            PEG_DOWN_RPY + rng.normal(0, 0.1, 3),
+            gains,
+            twist_d_in_world=rng.normal(0, 0.05, 6),
+            wrench_ff_in_world=rng.normal(0, 5, 6),
+            point_ff_in_peg=rng.normal(0, 0.01, 3),
+        )
+        fast = rig.controller.torque(q, dq, command)
+        np.testing.assert_allclose(
+            fast, _reference_torque(rig.controller, q, dq, command), atol=1e-9, rtol=1e-9
+        )
