@@ -24,7 +24,7 @@ from peg_search.trial import TrialConfig, TrialRunner
 PACKAGE = Path(peg_search.__file__).parent
 #: Modules the decision code may import: numbers, and the package's proprioceptive layers.
 ALLOWED = {
-    "__future__", "abc", "collections", "collections.abc", "dataclasses", "enum", "math", "typing", "numpy", "pinocchio",
+    "__future__", "abc", "collections", "collections.abc", "dataclasses", "enum", "functools", "math", "typing", "numpy", "pinocchio",
     "peg_search.config", "peg_search.dynamics", "peg_search.frames", "peg_search.errors", "peg_search.impedance",
     "peg_search.sensing", "peg_search.strategies", "peg_search.strategies.base",
 }  # fmt: skip
