@@ -3,10 +3,13 @@
 :func:`run_benchmark` presses the peg on the plate partly over the hole (the FSM's Approach), saves
 the physics state, then times from that state:
 
-- ``bare_step_us``: plain ``mj_step`` with the last torques held;
+- ``bare_step_us``: plain ``mj_step`` over the very same trajectory: the control step's torques,
+  recorded in an identical untimed run, are replayed from the same state, so both timings see the
+  same contacts (the mean active contacts of each timing are reported too);
 - ``control_step_us``: the trial loop itself (:class:`~peg_search.trial.TrialRunner.tick`):
   sensing, the 50 Hz FSM's share, the impedance law with Pinocchio, logging, ``mj_step1`` /
-  ``mj_step2``, with the peg in contact (the FSM is in its search).
+  ``mj_step2``, with the peg in contact: the spiral search, the costliest part of a sweep, sliding
+  pressed on the plate.
 
 It prints figures; it is never a timed test.
 """
@@ -17,14 +20,17 @@ import math
 import time
 from typing import Any
 
+import numpy as np
+
 from peg_search.config import SceneConfig
+from peg_search.sensing import Observation
 from peg_search.trial import TrialConfig, TrialRunner
 
 __all__ = ["run_benchmark"]
 
 
 def run_benchmark(steps: int = 2000, repeats: int = 3, scene: SceneConfig | None = None) -> dict[str, Any]:
-    """Time bare and full steps with the peg pressed on the plate.
+    """Time bare and full steps with the peg sliding pressed on the plate.
 
     Args:
         steps: 1 ms steps per timing [-].
@@ -33,40 +39,62 @@ def run_benchmark(steps: int = 2000, repeats: int = 3, scene: SceneConfig | None
 
     Returns:
         ``bare_step_us``, ``control_step_us``, ``ratio`` (control / bare), ``rtf`` (simulated
-        seconds per wall second of the control step), ``contacts`` (mean active contacts while the
-        control step was timed), ``contacts_at_press`` (where the bare timing starts), and the set-up.
+        seconds per wall second of the control step), the mean active contacts in each timing, and
+        the set-up.
     """
-    config = TrialConfig(method="tilt", dr=0.010, theta=math.radians(30.0), scene=scene or SceneConfig())
-    control, contact_counts = math.inf, []
-    for _ in range(repeats):  # a fresh, identical trial each time, timed from the moment of contact
-        runner = TrialRunner(config)
+    config = TrialConfig(method="spiral", dr=0.010, theta=math.radians(30.0), scene=scene or SceneConfig())
+
+    def pressed_runner() -> TrialRunner:
+        runner = TrialRunner(config)  # deterministic: every runner reaches the same state
         while runner.fsm.state == "Approach" and not runner.tick():
             pass
-        sim = runner.sim
-        pressed = sim.save_state()
+        return runner
+
+    control, contact_counts = math.inf, []
+    for _ in range(repeats):
+        runner = pressed_runner()
         ticks = max(1, steps // runner.steps_per_tick)
         n_steps = ticks * runner.steps_per_tick
         start = time.perf_counter()
         for _ in range(ticks):
             if runner.tick():
                 raise RuntimeError(f"the benchmark trial ended early: {runner.reason}")
-            contact_counts.append(sim.n_contacts)
+            contact_counts.append(runner.sim.n_contacts)
         control = min(control, (time.perf_counter() - start) / n_steps)
     state = runner.fsm.state
-    bare, bare_contacts = math.inf, sim.n_contacts
+
+    # The same trajectory again, untimed, recording the torques; then bare mj_step replays them.
+    runner = pressed_runner()
+    sim = runner.sim
+    pressed = sim.save_state()
+    law = runner._law
+    controls: list[np.ndarray] = []
+
+    def recording_law(obs: Observation) -> np.ndarray:
+        tau = law(obs)
+        controls.append(tau.copy())
+        return tau
+
+    runner._law = recording_law  # type: ignore[method-assign]
+    for _ in range(ticks):
+        runner.tick()
+    torques = np.array(controls)
+    bare, bare_counts = math.inf, []
     for _ in range(repeats):
         sim.restore_state(pressed)
-        bare_contacts = sim.n_contacts
         start = time.perf_counter()
-        sim.step_bare(n_steps)
+        for k in range(ticks):
+            tick = slice(k * runner.steps_per_tick, (k + 1) * runner.steps_per_tick)
+            sim.step_bare(runner.steps_per_tick, torques[tick])
+            bare_counts.append(sim.n_contacts)
         bare = min(bare, (time.perf_counter() - start) / n_steps)
     return {
         "bare_step_us": bare * 1e6,
         "control_step_us": control * 1e6,
         "ratio": control / bare,
         "rtf": sim.timestep / control,
-        "contacts": sum(contact_counts) / len(contact_counts),
-        "contacts_at_press": bare_contacts,
+        "contacts_control": sum(contact_counts) / len(contact_counts),
+        "contacts_bare": sum(bare_counts) / len(bare_counts),
         "steps": n_steps,
         "n_segments": config.scene.n_segments,
         "state_at_end": state,

@@ -6,13 +6,12 @@ joint torques every 1 ms from the robot's proprioception (q, dq) alone.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
-from scipy.linalg.lapack import dposv as _dposv
 
+from peg_search._kernel import N_PARAMS, law_kernel, pack_params
 from peg_search.config import check_finite
 from peg_search.dynamics import Dynamics
 from peg_search.errors import InvalidParameterError
@@ -173,71 +172,31 @@ class ImpedanceController:
     def __init__(self, dynamics: Dynamics, torque_limit: np.ndarray, q_null: np.ndarray) -> None:
         self.dynamics = dynamics
         self.torque_limit = np.asarray(torque_limit, dtype=float).copy()
-        self._negative_limit = -self.torque_limit
         self.q_null = np.asarray(q_null, dtype=float).copy()
         self._command: Command | None = None
-        self._wrench = np.zeros(6)
+        self._params = np.zeros(N_PARAMS)
 
     def _prepare(self, command: Command) -> None:
-        """Turn a new command into the arrays the 1 kHz loop needs (once per 50 Hz command)."""
+        """Pack a new command for the kernel (once per 50 Hz command)."""
         g = command.gains
         self._command = command
-        self._k_translation = np.array(g.stiffness_translation)
-        self._k_rotation = tuple(float(k) for k in g.stiffness_rotation)
-        self._d_translation = np.array(g.damping_translation)
-        self._d_rotation = np.array(g.damping_rotation_in_tool)
-        self._max_error = g.max_position_error
-        self._rpy_d = tuple(float(a) for a in command.rpy_d)
-        self._q_null = self.q_null if command.q_null is None else np.asarray(command.q_null)
-        self._k_null, self._d_null = g.null_stiffness, g.null_damping
-        self._force_ff = np.asarray(command.wrench_ff_in_world[:3])
-        self._moment_ff = np.asarray(command.wrench_ff_in_world[3:])
-        self._has_ff = bool(np.any(command.wrench_ff_in_world))
+        self._params = pack_params(
+            command.position_d_in_world, command.twist_d_in_world, g.stiffness_translation,
+            g.damping_translation, g.stiffness_rotation, g.damping_rotation_in_tool, command.rpy_d,
+            g.max_position_error, command.wrench_ff_in_world, command.point_ff_in_peg,
+            self.q_null if command.q_null is None else command.q_null, g.null_stiffness, g.null_damping,
+        )  # fmt: skip
 
     def torque(self, q: np.ndarray, dq: np.ndarray, command: Command) -> np.ndarray:
         """The commanded joint torque tau [N m] at (q, dq), saturated at the limits.
 
-        Written for the 1 kHz loop: the per-command arrays are prepared once per command, T^-T is
-        applied in closed form, and the null-space projection is one Cholesky solve of J J^T.
-        ``tests/test_impedance.py`` holds it equal to the equation as written.
+        Pinocchio gives {P}'s pose, Jacobian and C dq + g; the arithmetic runs in one compiled
+        kernel (:mod:`peg_search._kernel`), with T^-T in closed form and the null-space projection
+        as one Cholesky solve of J J^T. ``tests/test_impedance.py`` holds it equal to the equation.
         """
         if command is not self._command:
             self._prepare(command)
         position, rotation, jacobian, nonlinear = self.dynamics.peg_terms(q, dq)
-        twist = jacobian @ dq
-        wrench = self._wrench
-        # translation: saturated spring and damper
-        error = command.position_d_in_world - position
-        norm2 = float(error @ error)
-        if norm2 > self._max_error * self._max_error:
-            error *= self._max_error / math.sqrt(norm2)
-        wrench[:3] = self._k_translation * error + self._d_translation * (
-            command.twist_d_in_world[:3] - twist[:3]
-        )
-        # rotation: A^-T(phi) K_p (phi_d - phi), with T^T m = k solved in closed form
-        roll, pitch, yaw = pin.rpy.matrixToRpy(rotation)
-        kr = self._k_rotation
-        rd = self._rpy_d
-        k_x = kr[0] * ((rd[0] - roll + math.pi) % (2.0 * math.pi) - math.pi)
-        k_y = kr[1] * ((rd[1] - pitch + math.pi) % (2.0 * math.pi) - math.pi)
-        k_z = kr[2] * ((rd[2] - yaw + math.pi) % (2.0 * math.pi) - math.pi)
-        cy, sy = math.cos(yaw), math.sin(yaw)
-        u = (k_x + math.sin(pitch) * k_z) / math.cos(pitch)
-        omega_error = command.twist_d_in_world[3:] - twist[3:]
-        wrench[3:] = rotation @ (self._d_rotation * (rotation.T @ omega_error))
-        wrench[3] += cy * u - sy * k_y
-        wrench[4] += sy * u + cy * k_y
-        wrench[5] += k_z
-        if self._has_ff:  # F at {a}: J_a^T F = J_P^T [f; m + r x f], r from {P} to {a} in {W}
-            f = self._force_ff
-            r = rotation @ command.point_ff_in_peg
-            wrench[:3] += f
-            wrench[3:] += self._moment_ff
-            wrench[3] += r[1] * f[2] - r[2] * f[1]
-            wrench[4] += r[2] * f[0] - r[0] * f[2]
-            wrench[5] += r[0] * f[1] - r[1] * f[0]
-        # null space: (I - J^+ J) posture = posture - J^T (J J^T)^-1 J posture
-        posture = self._k_null * (self._q_null - q) - self._d_null * dq
-        _, projected, _ = _dposv(jacobian @ jacobian.T, jacobian @ posture)
-        tau = nonlinear + jacobian.T @ (wrench - projected) + posture
-        return np.minimum(np.maximum(tau, self._negative_limit), self.torque_limit)
+        tau = np.empty(q.shape[0])
+        law_kernel(q, dq, position, rotation, jacobian, nonlinear, self._params, self.torque_limit, tau)
+        return tau

@@ -155,10 +155,21 @@ class Simulator:
         """Number of active contacts."""
         return int(self._data.ncon)
 
-    def step_bare(self, n_steps: int) -> None:
-        """Advance with plain ``mj_step`` and the controls held (for benchmarks)."""
-        for _ in range(n_steps):
-            mujoco.mj_step(self.model, self._data)
+    def step_bare(self, n_steps: int, controls: np.ndarray | None = None) -> None:
+        """Advance with plain ``mj_step`` (for benchmarks): the controls held, or replayed.
+
+        Args:
+            n_steps: Number of steps.
+            controls: Torques to apply at each step [N m], shape (n_steps, 7); None holds ``ctrl``.
+        """
+        m, d = self.model, self._data
+        if controls is None:
+            for _ in range(n_steps):
+                mujoco.mj_step(m, d)
+            return
+        for i in range(n_steps):
+            d.ctrl[:] = controls[i]
+            mujoco.mj_step(m, d)
 
     def check(self) -> None:
         """Raise :class:`DivergenceError` if MuJoCo warned of divergence or the state is not finite."""
