@@ -93,6 +93,63 @@ def bench(
         print_benchmark(console, figures)
 
 
+@app.command()
+def sweep(
+    methods: Annotated[
+        str, typer.Option(help="Comma-separated methods: tilt, spiral, lissajous.")
+    ] = "tilt,spiral",
+    radii: Annotated[int, typer.Option(help="Number of dr values.")] = 10,
+    angles: Annotated[int, typer.Option(help="Number of theta values in [-pi, pi], both ends.")] = 60,
+    dr_min: Annotated[float, typer.Option("--dr-min", help="Smallest dr [mm].")] = 6.67,
+    dr_max: Annotated[float, typer.Option("--dr-max", help="Largest dr [mm].")] = 15.0,
+    workers: Annotated[int | None, typer.Option(help="Worker processes (default: all cores).")] = None,
+    time_limit: Annotated[float, typer.Option("--time-limit", help="Time limit of each trial [s].")] = 150.0,
+    clearance: Annotated[float, typer.Option(help="Diametral clearance of the hole [mm].")] = 1.0,
+    out: Annotated[Path, typer.Option(help="Folder of the results store and logs.")] = Path("runs/sweep"),
+    logs: Annotated[bool, typer.Option("--logs/--no-logs", help="Write each trial's log.")] = True,
+) -> None:
+    """Run (or resume) the paper's displacement sweep for each method, then print Table I."""
+    from peg_search.console import SweepProgress, print_table_i
+    from peg_search.inputs import sweep_config
+    from peg_search.report import markdown, write_table_i
+    from peg_search.sweep import run_sweep
+
+    config = sweep_config(
+        methods=methods, radii=radii, angles=angles, dr_min_mm=dr_min, dr_max_mm=dr_max, workers=workers,
+        time_limit_s=time_limit, clearance_mm=clearance, logs=logs,
+    )  # fmt: skip
+    with SweepProgress(console) as progress:
+        try:
+            store = run_sweep(config, out, on_result=progress.result, on_start=progress.start)
+        except KeyboardInterrupt:
+            console.print(
+                f"interrupted: finished trials are stored in {out}; rerun the same command to resume"
+            )
+            raise typer.Exit(130) from None
+    summaries, md, csv_path = write_table_i(store)
+    print_table_i(console, summaries, markdown(summaries))
+    console.print(f"results: {out / 'results.sqlite'}; Table I: {md}, {csv_path}")
+
+
+@app.command()
+def report(
+    directory: Annotated[Path, typer.Argument(help="A sweep folder (holding results.sqlite).")],
+    as_json: Annotated[bool, typer.Option("--json", help="Print Table I as one JSON line.")] = False,
+) -> None:
+    """Show and write Table I (Markdown and CSV) of a sweep, beside the paper's."""
+    from peg_search.console import print_table_i
+    from peg_search.report import markdown, write_table_i
+    from peg_search.results import ResultsStore
+
+    store = ResultsStore(directory, create=False)
+    summaries, md, csv_path = write_table_i(store)
+    if as_json:
+        _print_json({"directory": str(directory), "methods": summaries})
+    else:
+        print_table_i(console, summaries, markdown(summaries))
+        console.print(f"written: {md}, {csv_path}")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point: run the app; bad input is one line on stderr and exit code 2, never a traceback."""
 

@@ -2,12 +2,24 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import Any
+
 from rich.console import Console
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    TaskID,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
 from rich.table import Table
 
 from peg_search.trial import TrialResult
 
-__all__ = ["print_benchmark", "print_trial"]
+__all__ = ["SweepProgress", "print_benchmark", "print_table_i", "print_trial"]
 
 
 def _fmt(value: float | None, digits: int = 2, unit: str = "") -> str:
@@ -52,3 +64,52 @@ def print_benchmark(console: Console, figures: dict[str, float]) -> None:
     for key, value in figures.items():
         table.add_row(key, f"{value:.2f}" if isinstance(value, float) else str(value))
     console.print(table)
+
+
+class SweepProgress:
+    """A rich progress bar for a sweep: done/total, ETA, running success counts per method."""
+
+    def __init__(self, console: Console) -> None:
+        self.console = console
+        self.progress = Progress(
+            TextColumn("[bold]sweep[/]"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+            TextColumn("ETA"), TimeRemainingColumn(), TextColumn("{task.description}"),
+            console=console,
+        )  # fmt: skip
+        self.counts: dict[str, list[int]] = {}
+        self.task: TaskID | None = None
+
+    def __enter__(self) -> SweepProgress:
+        self.progress.__enter__()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.progress.__exit__(*exc)  # type: ignore[arg-type]
+
+    def start(self, to_run: int, already: int) -> None:
+        """Called once the store says what is left."""
+        if already:
+            self.console.print(f"resuming: {already} trials already stored, {to_run} to run")
+        self.task = self.progress.add_task("", total=to_run)
+
+    def result(self, row: dict[str, Any]) -> None:
+        """Called after each stored trial."""
+        done, ok = self.counts.setdefault(row["method"], [0, 0])
+        self.counts[row["method"]] = [done + 1, ok + int(row["success"])]
+        text = "  ".join(f"{m} {ok}/{n} ok" for m, (n, ok) in self.counts.items())
+        if self.task is not None:
+            self.progress.update(self.task, advance=1, description=text)
+
+
+def print_table_i(console: Console, summaries: Sequence[dict[str, Any]], markdown_text: str) -> None:
+    """Table I as a terminal table (from its Markdown rows)."""
+    lines = [line.strip("|").split("|") for line in markdown_text.strip().splitlines()]
+    table = Table(title="Table I: this run beside the paper", show_edge=False)
+    for name in lines[0]:
+        table.add_column(name.strip())
+    for cells in lines[2:]:
+        table.add_row(*(c.strip() for c in cells))
+    console.print(table)
+    for s in summaries:
+        outcomes = ", ".join(f"{k} {v}" for k, v in sorted(s["outcomes"].items()))
+        console.print(f"{s['method']}: {outcomes}")

@@ -7,6 +7,7 @@ bad value becomes one clear line and exit code 2.
 from __future__ import annotations
 
 import math
+import os
 
 from peg_search.config import SceneConfig
 from peg_search.errors import InvalidParameterError, UnknownNameError
@@ -15,9 +16,10 @@ from peg_search.strategies import STRATEGIES
 from peg_search.strategies.lissajous import LissajousConfig
 from peg_search.strategies.spiral import SpiralConfig
 from peg_search.strategies.tilt import TiltConfig
+from peg_search.sweep import SweepConfig
 from peg_search.trial import TrialConfig
 
-__all__ = ["finite", "trial_config"]
+__all__ = ["finite", "sweep_config", "trial_config"]
 
 
 def finite(flag: str, value: float, low: float | None = None, high: float | None = None, *, unit: str = "",
@@ -122,3 +124,47 @@ def trial_config(
         time_limit=time_limit,
         seed=seed,
     )
+
+
+def sweep_config(
+    *,
+    methods: str = "tilt,spiral",
+    radii: int = 10,
+    angles: int = 60,
+    dr_min_mm: float = 6.67,
+    dr_max_mm: float = 15.0,
+    workers: int | None = None,
+    time_limit_s: float = 150.0,
+    clearance_mm: float = 1.0,
+    logs: bool = True,
+) -> SweepConfig:
+    """A :class:`SweepConfig` from the ``peg-search sweep`` flags.
+
+    Raises:
+        InvalidParameterError: A value is out of range; the message names the flag.
+        UnknownNameError: A method is not registered.
+    """
+    names = tuple(m.strip() for m in methods.split(",") if m.strip())
+    for name in names:
+        if name not in STRATEGIES:
+            raise UnknownNameError("--methods entry", name, STRATEGIES)
+    if not names:
+        raise InvalidParameterError(
+            "--methods", methods, f"a comma-separated list of {', '.join(sorted(STRATEGIES))}"
+        )
+    for flag, value in (("--radii", radii), ("--angles", angles)):
+        if value < 1:
+            raise InvalidParameterError(flag, value, "an integer >= 1")
+    if workers is not None and workers < 1:
+        raise InvalidParameterError("--workers", workers, "an integer >= 1")
+    clearance = finite("--clearance", clearance_mm, 0.0, unit="mm (diametral)", low_open=True)
+    scene = SceneConfig(clearance=clearance * 1e-3)
+    overlap = (scene.peg_radius + scene.hole_radius) * 1e3
+    dr_min = finite("--dr-min", dr_min_mm, 0.0, overlap, unit="mm", high_open=True)
+    dr_max = finite("--dr-max", dr_max_mm, dr_min, overlap, unit="mm (>= --dr-min, peg and hole overlap)",
+                    high_open=True)  # fmt: skip
+    time_limit = finite("--time-limit", time_limit_s, 0.0, unit="s", low_open=True)
+    return SweepConfig(
+        methods=names, radii=radii, angles=angles, dr_min=dr_min * 1e-3, dr_max=dr_max * 1e-3, scene=scene,
+        time_limit=time_limit, workers=workers or (os.cpu_count() or 1), logs=logs,
+    )  # fmt: skip

@@ -51,13 +51,15 @@ class Rig:
         sim.reset(Q_HOME)
         return cls(scene, dynamics, sim, ImpedanceController(dynamics, sim.torque_limit, Q_HOME))
 
-    def start_above(self, position_in_world: np.ndarray, height: float = START_HEIGHT) -> np.ndarray:
+    def start_above(
+        self, position_in_world: np.ndarray, height: float = START_HEIGHT, seed: int | None = None
+    ) -> np.ndarray:
         """Reset the arm at rest with {P} ``height`` above a point, peg vertical; returns q [rad].
 
-        The posture the null-space term holds becomes this q.
+        The posture the null-space term holds becomes this q; ``seed`` reseeds the sensor noise.
         """
         target = np.asarray(position_in_world, dtype=float) + np.array([0.0, 0.0, height])
         q = self.dynamics.solve_ik(target, PEG_DOWN_ROTATION, Q_HOME)
-        self.sim.reset(q)
+        self.sim.reset(q, seed)
         self.controller.q_null = q.copy()
         return q

@@ -39,6 +39,17 @@ _DIVERGENCE_WARNINGS = (
 )
 
 
+_last_warning: list[str] = [""]
+
+
+def _keep_warning(message: str) -> None:
+    """MuJoCo's warning handler: keep the text for the divergence reason instead of printing it."""
+    _last_warning[0] = message.strip()
+
+
+mujoco.set_mju_user_warning(_keep_warning)
+
+
 class ContactReport(NamedTuple):
     """Contacts on the peg, from the simulator (ground truth, never seen by the robot).
 
@@ -97,8 +108,15 @@ class Simulator:
         """Physics timestep [s]."""
         return float(self.model.opt.timestep)
 
-    def reset(self, q: np.ndarray) -> None:
-        """Put the arm at rest at joint positions ``q`` [rad], time 0, no contact history."""
+    def reset(self, q: np.ndarray, seed: int | None = None) -> None:
+        """Put the arm at rest at joint positions ``q`` [rad], time 0, no contact history.
+
+        Args:
+            q: Joint positions [rad].
+            seed: Reseed the sensor noise (so a reused simulator repeats a trial exactly).
+        """
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
         mujoco.mj_resetData(self.model, self._data)
         self._data.qpos[:7] = q
         mujoco.mj_forward(self.model, self._data)
@@ -176,7 +194,8 @@ class Simulator:
         d = self._data
         for warning in _DIVERGENCE_WARNINGS:
             if d.warning[warning].number > 0:
-                raise DivergenceError(f"MuJoCo warning {warning.name}", float(d.time))
+                detail = f" ({_last_warning[0]})" if _last_warning[0] else ""
+                raise DivergenceError(f"MuJoCo warning {warning.name}{detail}", float(d.time))
         if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
             raise DivergenceError("non-finite joint state", float(d.time))
 

@@ -52,6 +52,8 @@ class TrialConfig:
         noise: Sensor noise.
         seed: Seed of everything random in the trial (sensor noise).
         log_every: Log one sample every this many 1 ms steps [-] (10: 100 Hz).
+        fault: Test hook: ``"nan_torque"`` makes the law return NaN torques from 1 s on, so that
+            the failure path (divergence) can be tested; None in real use.
     """
 
     method: str = "tilt"
@@ -64,6 +66,7 @@ class TrialConfig:
     noise: SensorNoise = field(default_factory=SensorNoise)
     seed: int = 0
     log_every: int = 10
+    fault: str | None = None
 
     def __post_init__(self) -> None:
         if self.method not in STRATEGIES:
@@ -82,6 +85,8 @@ class TrialConfig:
                 f"a distance < peg radius + hole radius = {overlap * 1e3:.2f} mm (peg and hole overlap)",
             )
         check_positive("time_limit", self.time_limit, "[s]")
+        if self.fault not in (None, "nan_torque"):
+            raise InvalidParameterError("fault", self.fault, "None or 'nan_torque' (a test hook)")
         if not isinstance(self.log_every, int) or self.log_every < 1:
             raise InvalidParameterError("log_every", self.log_every, "an integer >= 1")
 
@@ -249,7 +254,7 @@ class TrialRunner:
         hole = np.array(config.scene.hole_position)
         self.e_true = config.displacement
         p_hat = hole - np.array([self.e_true[0], self.e_true[1], 0.0])
-        rig.start_above(p_hat)
+        rig.start_above(p_hat, seed=config.seed)
         self.strategy = make_strategy(config.method, config.strategy)
         self.fsm = InsertionFsm(
             self.strategy,
@@ -271,7 +276,10 @@ class TrialRunner:
         self.reason = ""
 
     def _law(self, obs: Observation) -> np.ndarray:
-        return self.rig.controller.torque(obs.q, obs.dq, self._command[0])
+        tau = self.rig.controller.torque(obs.q, obs.dq, self._command[0])
+        if self.config.fault == "nan_torque" and obs.time >= 1.0:
+            tau[:] = np.nan
+        return tau
 
     @property
     def done(self) -> bool:

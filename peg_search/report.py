@@ -1,0 +1,133 @@
+"""Table I of the paper from a sweep's results store, beside the paper's own figures.
+
+rho is reported as successes/N with a 95 % Wilson score interval; T_s, l_s and T_c as mean +- std
+over the successful trials (the paper's Sec. VI-C); epsilon as mean +- std over the trials where
+the strategy made an estimate.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from peg_search.results import ResultsStore
+
+__all__ = ["PAPER_TABLE_I", "method_summary", "table_i", "wilson_interval", "write_table_i"]
+
+#: The paper's Table I (Wang et al., Sec. VI-D): (rho, T_s, l_s [cm], T_c, epsilon [deg]).
+PAPER_TABLE_I: dict[str, dict[str, Any]] = {
+    "tilt": {"successes": 596, "n": 600, "search_time_s": (10.17, 3.24), "search_length_cm": (1.33, 0.28),
+             "cycle_time_s": (12.52, 3.36), "direction_error_deg": (1.38, 1.24)},
+    "spiral": {"successes": 509, "n": 600, "search_time_s": (102.88, 20.46), "search_length_cm": (46.84, 13.14),
+               "cycle_time_s": (106.64, 20.46), "direction_error_deg": None},
+}  # fmt: skip
+METRICS = ("search_time_s", "search_length_cm", "cycle_time_s", "direction_error_deg")
+
+
+def wilson_interval(successes: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
+    """95 % Wilson score interval of a success rate.
+
+    .. math:: \\frac{\\hat p + z^2/2n \\pm z\\sqrt{\\hat p(1-\\hat p)/n + z^2/4n^2}}{1 + z^2/n}
+    """
+    if n == 0:
+        return (0.0, 1.0)
+    p = successes / n
+    denominator = 1.0 + z * z / n
+    centre = (p + z * z / (2 * n)) / denominator
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denominator
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def _mean_std(values: Sequence[float]) -> tuple[float, float] | None:
+    if not values:
+        return None
+    a = np.asarray(values, dtype=float)
+    return float(a.mean()), float(a.std(ddof=1)) if len(a) > 1 else 0.0
+
+
+def method_summary(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """Table I's figures for one method's rows."""
+    n = len(rows)
+    successes = sum(int(r["success"]) for r in rows)
+    good = [r for r in rows if r["success"]]
+    out: dict[str, Any] = {"method": rows[0]["method"] if rows else "", "n": n, "successes": successes}
+    out["success_rate"] = successes / n if n else 0.0
+    out["success_rate_ci95"] = list(wilson_interval(successes, n))
+    for metric in METRICS:
+        source = rows if metric == "direction_error_deg" else good
+        values = [r[metric] for r in source if r[metric] is not None]
+        stats = _mean_std(values)
+        out[f"{metric}_mean"] = None if stats is None else stats[0]
+        out[f"{metric}_std"] = None if stats is None else stats[1]
+    outcomes: dict[str, int] = {}
+    for r in rows:
+        outcomes[r["outcome"]] = outcomes.get(r["outcome"], 0) + 1
+    out["outcomes"] = outcomes
+    return out
+
+
+def table_i(store: ResultsStore) -> list[dict[str, Any]]:
+    """Table I: one summary per method in the store."""
+    rows = store.rows()
+    methods = list(dict.fromkeys(r["method"] for r in rows))
+    return [method_summary([r for r in rows if r["method"] == m]) for m in methods]
+
+
+def _pm(mean: float | None, std: float | None, digits: int = 2) -> str:
+    return "-" if mean is None or std is None else f"{mean:.{digits}f} +- {std:.{digits}f}"
+
+
+def _rows_for_display(summaries: Sequence[dict[str, Any]]) -> list[list[str]]:
+    lines = []
+    for s in summaries:
+        lo, hi = s["success_rate_ci95"]
+        lines.append(
+            [f"{s['method']} (this run)", f"{s['successes']}/{s['n']} [{lo:.3f}, {hi:.3f}]"]
+            + [_pm(s[f"{m}_mean"], s[f"{m}_std"]) for m in METRICS]
+        )
+        paper = PAPER_TABLE_I.get(s["method"])
+        if paper is not None:
+            lo, hi = wilson_interval(paper["successes"], paper["n"])
+            lines.append(
+                [f"{s['method']} (paper)", f"{paper['successes']}/{paper['n']} [{lo:.3f}, {hi:.3f}]"]
+                + [_pm(*paper[m]) if paper[m] else "-" for m in METRICS]
+            )
+    return lines
+
+
+HEADER = ["method", "rho [95% CI]", "T_s [s]", "l_s [cm]", "T_c [s]", "epsilon [deg]"]
+
+
+def markdown(summaries: Sequence[dict[str, Any]]) -> str:
+    """Table I as a Markdown table."""
+    lines = ["| " + " | ".join(HEADER) + " |", "|" + "---|" * len(HEADER)]
+    lines += ["| " + " | ".join(row) + " |" for row in _rows_for_display(summaries)]
+    return "\n".join(lines) + "\n"
+
+
+def write_table_i(store: ResultsStore) -> tuple[list[dict[str, Any]], Path, Path]:
+    """Write ``table1.md`` and ``table1.csv`` into the store's folder; returns the summaries and paths."""
+    summaries = table_i(store)
+    md = store.directory / "table1.md"
+    md.write_text(markdown(summaries))
+    buffer = io.StringIO()
+    writer = csv.writer(buffer)
+    stats = [f"{m}_{k}" for m in METRICS for k in ("mean", "std")]
+    writer.writerow(["method", "source", "n", "successes", "rho_ci95_low", "rho_ci95_high", *stats])
+    for s in summaries:
+        writer.writerow([s["method"], "this run", s["n"], s["successes"], *s["success_rate_ci95"],
+                         *(s[k] for k in stats)])  # fmt: skip
+        paper = PAPER_TABLE_I.get(s["method"])
+        if paper is not None:
+            values = [v for m in METRICS for v in (paper[m] or (None, None))]
+            writer.writerow([s["method"], "paper", paper["n"], paper["successes"],
+                             *wilson_interval(paper["successes"], paper["n"]), *values])  # fmt: skip
+    path_csv = store.directory / "table1.csv"
+    path_csv.write_text(buffer.getvalue())
+    return summaries, md, path_csv

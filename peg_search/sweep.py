@@ -1,0 +1,285 @@
+"""The sweep runner: the paper's displacement grid for each method, in parallel, resumable.
+
+Every finished trial is written at once to the folder's :class:`~peg_search.results.ResultsStore`
+by this (the main) process; workers only simulate and, unless told not to, write the trial's log
+beside it (to a temporary folder renamed into place). A rerun of the same sweep skips what is
+stored, so nothing runs twice and nothing is lost after Ctrl-C or kill -9. A trial whose worker
+raises is stored as failed with the reason; a worker process that dies is replaced, its trials are
+retried once, and a trial that kills a worker twice is stored as failed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import os
+import shutil
+import traceback
+from collections.abc import Callable, Iterator
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, field
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from peg_search.config import SceneConfig
+from peg_search.errors import InvalidParameterError, UnknownNameError
+from peg_search.fsm import FsmConfig
+from peg_search.results import ResultsStore
+from peg_search.rig import Rig
+from peg_search.strategies import STRATEGIES
+from peg_search.trial import TrialConfig, run_trial, save_trial, versions
+
+__all__ = ["FAULT_ENV", "SweepConfig", "SweepTask", "grid", "run_sweep"]
+
+#: Test hook: ``"method:i_r:i_theta"`` makes that trial's law return NaN torques (it diverges).
+FAULT_ENV = "PEG_SEARCH_FAULT"
+
+
+@dataclass(frozen=True)
+class SweepConfig:
+    """A sweep: methods times the displacement grid of the paper (Sec. VI-A).
+
+    Attributes:
+        methods: Strategy names, run in this order.
+        radii: Number of dr values, evenly from ``dr_min`` to ``dr_max`` [-].
+        angles: Number of theta values, ``numpy.linspace(-pi, pi, angles)`` (both ends, as the
+            paper's grid) [-].
+        dr_min: Smallest |e| [m].
+        dr_max: Largest |e| [m].
+        scene: Geometry and contact parameters.
+        fsm: FSM parameters.
+        time_limit: Time limit of each trial [s].
+        seed: Seed of each trial [-].
+        workers: Worker processes [-].
+        logs: Whether each trial's log is written beside the store.
+    """
+
+    methods: tuple[str, ...] = ("tilt", "spiral")
+    radii: int = 10
+    angles: int = 60
+    dr_min: float = 0.00667
+    dr_max: float = 0.015
+    scene: SceneConfig = field(default_factory=SceneConfig)
+    fsm: FsmConfig = field(default_factory=FsmConfig)
+    time_limit: float = 150.0
+    seed: int = 0
+    workers: int = field(default_factory=lambda: os.cpu_count() or 1)
+    logs: bool = True
+
+    def __post_init__(self) -> None:
+        if not self.methods:
+            raise InvalidParameterError("--methods", "", f"one or more of {', '.join(sorted(STRATEGIES))}")
+        for method in self.methods:
+            if method not in STRATEGIES:
+                raise UnknownNameError("--methods entry", method, STRATEGIES)
+        for name in ("radii", "angles", "workers"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+                raise InvalidParameterError(f"--{name}", value, "an integer >= 1")
+        for name in ("dr_min", "dr_max"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0.0):
+                raise InvalidParameterError(f"--{name.replace('_', '-')}", value, "a finite distance >= 0")
+        if self.dr_max < self.dr_min:
+            raise InvalidParameterError("--dr-max", self.dr_max, f"a distance >= --dr-min ({self.dr_min})")
+        if not (math.isfinite(self.time_limit) and self.time_limit > 0):
+            raise InvalidParameterError("--time-limit", self.time_limit, "a finite number > 0 [s]")
+
+    def experiment(self) -> dict[str, Any]:
+        """What defines the trials' results (not the methods, workers or logs), as JSON values."""
+        d = dataclasses.asdict(self)
+        for key in ("methods", "workers", "logs"):
+            d.pop(key)
+        return d
+
+    def experiment_hash(self) -> str:
+        """SHA-256 of :meth:`experiment`: trials of one folder share it."""
+        return hashlib.sha256(json.dumps(self.experiment(), sort_keys=True).encode()).hexdigest()[:16]
+
+
+class SweepTask(NamedTuple):
+    """One trial of a sweep."""
+
+    method: str
+    i_r: int
+    i_theta: int
+    config: TrialConfig
+
+
+def grid(config: SweepConfig) -> Iterator[SweepTask]:
+    """Every trial of the sweep, method by method, radius by radius, angle by angle."""
+    radii = np.linspace(config.dr_min, config.dr_max, config.radii)
+    angles = np.linspace(-math.pi, math.pi, config.angles)
+    for method in config.methods:
+        for i_r, dr in enumerate(radii):
+            for i_theta, theta in enumerate(angles):
+                trial = TrialConfig(
+                    method=method, dr=float(dr), theta=float(theta), scene=config.scene, fsm=config.fsm,
+                    time_limit=config.time_limit, seed=config.seed,
+                )  # fmt: skip
+                yield SweepTask(method, i_r, i_theta, trial)
+
+
+def log_folder(directory: Path, task: SweepTask) -> Path:
+    """Where a trial's log goes."""
+    return directory / "logs" / task.method / f"r{task.i_r:02d}_t{task.i_theta:02d}"
+
+
+_RIGS: dict[SceneConfig, Rig] = {}
+
+
+def _run_task(task: SweepTask, log_dir: str | None, params_hash: str) -> dict[str, Any]:
+    """Worker: one trial to a result row (never raises for the trial's own failures)."""
+    fault = os.environ.get(FAULT_ENV, "")
+    config = task.config
+    if fault == f"{task.method}:{task.i_r}:{task.i_theta}":
+        config = dataclasses.replace(config, fault="nan_torque")
+    row: dict[str, Any] = {
+        "method": task.method, "i_r": task.i_r, "i_theta": task.i_theta, "dr_mm": config.dr * 1e3,
+        "theta_deg": math.degrees(config.theta), "seed": config.seed, "params_hash": params_hash,
+        "versions": json.dumps(versions()), "success": 0,
+    }  # fmt: skip
+    try:
+        rig = _RIGS.get(config.scene)
+        if rig is None:
+            rig = _RIGS[config.scene] = Rig.build(config.scene, config.noise, config.seed)
+        result = run_trial(config, rig)
+        summary = result.summary()
+        m = result.metrics
+        e_hat = result.e_estimate_mm
+        row.update(
+            outcome=result.outcome, reason=result.reason, success=int(m.success),
+            search_time_s=m.search_time_s, search_length_cm=m.search_length_cm, cycle_time_s=m.cycle_time_s,
+            direction_error_deg=m.direction_error_deg, e_true_x_mm=float(result.e_true_mm[0]),
+            e_true_y_mm=float(result.e_true_mm[1]),
+            e_estimate_x_mm=None if e_hat is None else float(e_hat[0]),
+            e_estimate_y_mm=None if e_hat is None else float(e_hat[1]),
+            sim_time_s=summary["sim_time_s"], wall_time_s=summary["wall_time_s"],
+        )  # fmt: skip
+        if log_dir is not None:
+            final = Path(log_dir)
+            partial = final.with_name(final.name + ".partial")
+            shutil.rmtree(partial, ignore_errors=True)
+            save_trial(result, config, partial)
+            shutil.rmtree(final, ignore_errors=True)
+            partial.rename(final)
+            row["log_dir"] = str(final)
+    except Exception as exc:  # the trial failed in a way run_trial does not catch: record why
+        last = traceback.extract_tb(exc.__traceback__)[-1]
+        row.update(
+            outcome="error",
+            reason=f"{type(exc).__name__}: {exc} (at {Path(last.filename).name}:{last.lineno})",
+        )
+    return row
+
+
+def _crash_row(task: SweepTask, params_hash: str) -> dict[str, Any]:
+    return {
+        "method": task.method, "i_r": task.i_r, "i_theta": task.i_theta, "dr_mm": task.config.dr * 1e3,
+        "theta_deg": math.degrees(task.config.theta), "outcome": "error", "success": 0,
+        "reason": "the worker process died twice running this trial", "seed": task.config.seed,
+        "params_hash": params_hash,
+    }  # fmt: skip
+
+
+def run_sweep(
+    config: SweepConfig,
+    directory: Path,
+    on_result: Callable[[dict[str, Any]], None] | None = None,
+    on_start: Callable[[int, int], None] | None = None,
+) -> ResultsStore:
+    """Run (or resume) a sweep into ``directory``.
+
+    Args:
+        config: The sweep.
+        directory: Its folder: the store and, with ``config.logs``, the logs.
+        on_result: Called in the main process after each trial is stored, with its row.
+        on_start: Called once with (trials to run now, trials already stored).
+
+    Returns:
+        The store, open.
+    """
+    store = ResultsStore(directory)
+    params_hash = config.experiment_hash()
+    store.claim(config.experiment(), params_hash)
+    done = store.done()
+    tasks = [t for t in grid(config) if (t.method, t.i_r, t.i_theta) not in done]
+    if on_start is not None:
+        on_start(len(tasks), len(done))
+    crashes: dict[tuple[str, int, int], int] = {}
+    pending = list(tasks)
+    while pending:
+        # A trial that was in flight when a worker died runs again alone, so a second death is its own.
+        suspects = [t for t in pending if crashes.get((t.method, t.i_r, t.i_theta))]
+        others = [t for t in pending if not crashes.get((t.method, t.i_r, t.i_theta))]
+        pending = []
+        for task in suspects:
+            alone = dataclasses.replace(config, workers=1)
+            pending += _run_pool(alone, directory, [task], params_hash, store, crashes, on_result)
+        if others:
+            pending += _run_pool(config, directory, others, params_hash, store, crashes, on_result)
+    return store
+
+
+def _run_pool(
+    config: SweepConfig,
+    directory: Path,
+    tasks: list[SweepTask],
+    params_hash: str,
+    store: ResultsStore,
+    crashes: dict[tuple[str, int, int], int],
+    on_result: Callable[[dict[str, Any]], None] | None,
+) -> list[SweepTask]:
+    """Run tasks in one process pool; returns those to retry after the pool broke."""
+    retry: list[SweepTask] = []
+    context = get_context("spawn")
+    with ProcessPoolExecutor(max_workers=min(config.workers, len(tasks)), mp_context=context) as pool:
+        queue = iter(tasks)
+        running: dict[Future[dict[str, Any]], SweepTask] = {}
+        broken = [False]
+
+        def submit() -> None:
+            if broken[0]:
+                return
+            for task in queue:
+                log_dir = str(log_folder(directory, task)) if config.logs else None
+                try:
+                    running[pool.submit(_run_task, task, log_dir, params_hash)] = task
+                except BrokenProcessPool:
+                    broken[0] = True
+                    retry.append(task)
+                return
+
+        for _ in range(2 * config.workers):
+            submit()
+        try:
+            while running:
+                finished, _ = wait(running, return_when=FIRST_COMPLETED)
+                for future in finished:
+                    task = running.pop(future)
+                    try:
+                        row = future.result()
+                    except BrokenProcessPool:
+                        broken[0] = True
+                        key = (task.method, task.i_r, task.i_theta)
+                        crashes[key] = crashes.get(key, 0) + 1
+                        if crashes[key] >= 2:
+                            row = _crash_row(task, params_hash)
+                        else:
+                            retry.append(task)
+                            continue
+                    store.add(row)
+                    if on_result is not None:
+                        on_result(row)
+                    submit()
+        except KeyboardInterrupt:
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+    retry.extend(queue)  # never submitted because the pool broke
+    return retry
