@@ -36,8 +36,18 @@ def _count(directory: Path) -> int:
 
 def test_a_killed_sweep_resumes_with_every_trial_exactly_once(tmp_path, capsys):
     out = tmp_path / "sweep"
-    command = [sys.executable, "-c", "from peg_search.cli import run; run()", "sweep", *SMALL, "--out", str(out)]
-    process = subprocess.Popen(command, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    command = [
+        sys.executable,
+        "-c",
+        "from peg_search.cli import run; run()",
+        "sweep",
+        *SMALL,
+        "--out",
+        str(out),
+    ]
+    process = subprocess.Popen(
+        command, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
     deadline = time.time() + 120
     while _count(out) < 2 and time.time() < deadline and process.poll() is None:
         time.sleep(0.05)
@@ -73,7 +83,13 @@ def test_a_killed_sweep_resumes_with_every_trial_exactly_once(tmp_path, capsys):
     assert main(["report", str(out), "--json"]) == 0
     payload = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert payload["methods"][0]["method"] == "tilt" and payload["methods"][0]["n"] == 6
-    for key in ("successes", "search_time_s_mean", "search_time_s_std", "search_length_cm_mean", "cycle_time_s_mean"):
+    for key in (
+        "successes",
+        "search_time_s_mean",
+        "search_time_s_std",
+        "search_length_cm_mean",
+        "cycle_time_s_mean",
+    ):
         assert key in payload["methods"][0]
     assert (out / "table1.md").read_text().count("tilt") == 2
     assert (out / "table1.csv").is_file()
@@ -90,7 +106,10 @@ def test_a_diverging_trial_is_recorded_and_the_sweep_goes_on(tmp_path, monkeypat
 
 def test_other_parameters_into_the_same_folder_are_refused(tmp_path, capsys):
     out = tmp_path / "s"
-    assert main(["sweep", "--methods", "tilt", "--radii", "1", "--angles", "1", "--out", str(out), "--no-logs"]) == 0
+    assert (
+        main(["sweep", "--methods", "tilt", "--radii", "1", "--angles", "1", "--out", str(out), "--no-logs"])
+        == 0
+    )
     capsys.readouterr()
     code = main(["sweep", "--methods", "tilt", "--radii", "1", "--angles", "1", "--time-limit", "60",
                  "--out", str(out), "--no-logs"])  # fmt: skip
