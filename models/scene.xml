@@ -22,7 +22,7 @@
 
   <visual>
     <global offwidth="1280" offheight="720"/>
-    <quality shadowsize="4096"/>
+    <quality shadowsize="1024"/>
   </visual>
 
   <asset>

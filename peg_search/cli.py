@@ -50,6 +50,8 @@ def trial(
     lissajous_speed: Annotated[float, typer.Option(help="Lissajous: mean path speed [mm/s].")] = 20.0,
     seed: Annotated[int, typer.Option(help="Seed of everything random.")] = 0,
     out: Annotated[Path | None, typer.Option(help="Folder for log.npz and trial.json.")] = None,
+    video: Annotated[Path | None, typer.Option(help="Also render the trial to this video (.mp4).")] = None,
+    video_speed: Annotated[float, typer.Option(help="Video: simulated seconds per video second.")] = 1.0,
     as_json: Annotated[bool, typer.Option("--json", help="Print the result as one JSON line.")] = False,
 ) -> None:
     """Run one insertion experiment, print its summary and save its log."""
@@ -67,13 +69,36 @@ def trial(
             f"dr = {dr:g} mm is within the radial clearance ({clearance / 2:g} mm): the peg is aligned, "
             "it is inserted without search."
         )
-    result = run_trial(config)
+    if video is not None:
+        from peg_search.video import record_trial
+
+        result = record_trial(config, video, speed=video_speed)
+    else:
+        result = run_trial(config)
     folder = out or Path("runs") / f"trial-{method}-dr{dr:g}-theta{theta:g}"
     save_trial(result, config, folder)
     if as_json:
         _print_json(result.summary() | {"log_dir": str(folder)})
     else:
         print_trial(console, result, str(folder))
+        if video is not None:
+            console.print(f"video written to [bold]{video}[/]")
+
+
+@app.command()
+def view(
+    dr: Annotated[float, typer.Option(help="Distance of the hole from the peg's start [mm].")] = 6.6,
+    theta: Annotated[float, typer.Option(help="Direction of the displacement [deg], -360..360.")] = -137.0,
+    method: Annotated[str, typer.Option(help="Search strategy: tilt, spiral or lissajous.")] = "tilt",
+    speed: Annotated[float, typer.Option(help="Simulated seconds per wall second.")] = 1.0,
+) -> None:
+    """Run a trial in MuJoCo's interactive viewer (needs a display)."""
+    from peg_search.console import print_trial
+    from peg_search.inputs import finite, trial_config
+    from peg_search.viewer import view_trial
+
+    config = trial_config(method=method, dr_mm=dr, theta_deg=theta)
+    print_trial(console, view_trial(config, speed=finite("--speed", speed, 0.0, unit="", low_open=True)))
 
 
 @app.command()
@@ -148,6 +173,19 @@ def report(
     else:
         print_table_i(console, summaries, markdown(summaries))
         console.print(f"written: {md}, {csv_path}")
+
+
+@app.command()
+def plot(
+    folders: Annotated[
+        list[Path], typer.Argument(help="A trial folder, several trial folders, or a sweep folder.")
+    ],
+) -> None:
+    """Figures from saved results (never runs a simulation) into FOLDER/figures as PNG and PDF."""
+    from peg_search.plotting import plot_folder
+
+    for path in plot_folder(folders):
+        console.print(str(path))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -199,6 +199,17 @@ class Simulator:
         if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
             raise DivergenceError("non-finite joint state", float(d.time))
 
+    def render(self, renderer: mujoco.Renderer, camera: str) -> np.ndarray:
+        """An RGB image of the current state from a named camera (reads MjData, writes nothing)."""
+        renderer.update_scene(self._data, camera=camera)
+        return renderer.render()
+
+    def launch_viewer(self):
+        """MuJoCo's passive interactive viewer on this simulation (needs a display)."""
+        import mujoco.viewer
+
+        return mujoco.viewer.launch_passive(self.model, self._data)
+
     # --- ground truth, for logging, metrics and tests only ------------------------------------
 
     def peg_pose(self) -> tuple[np.ndarray, np.ndarray]:

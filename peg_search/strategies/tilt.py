@@ -21,7 +21,7 @@ import pinocchio as pin
 from peg_search.config import check_finite, check_positive
 from peg_search.dynamics import PegKinematics
 from peg_search.errors import InvalidParameterError, PegSearchError
-from peg_search.impedance import Command
+from peg_search.impedance import Command, ImpedanceGains
 from peg_search.sensing import Observation
 from peg_search.strategies.base import SearchAction, SearchContext, SearchStrategy
 
@@ -50,7 +50,8 @@ class TiltConfig:
         ramp_time: Time to ramp the force from 0 to its peak [s].
         hold_time: Time the peak force is held [s].
         release_time: Time to ramp it back to 0 [s].
-        reseat_time: Time pressing at the centre after a tilt, before Move [s].
+        reseat_time: Time pressing at the centre after the tilting primitive's release, before
+            Move [s].
         tilt_threshold: Tilt of the peg axis that counts as o_t being observed [rad].
         fit_min_tilt: Only poses tilted at least this much enter the axis fit [rad].
         rotational_stiffness: K_p on roll and pitch during a_f^i, low so that the peg can tilt
@@ -253,6 +254,7 @@ class TiltSearch(SearchStrategy):
         self._axis: TiltAxis | None = None
         self._move_start: tuple[float, np.ndarray] | None = None
         self._tilt_end = 0.0
+        self._releasing = False
         self._peg_centre = context.position_start_in_world[:2].copy()
         c = self.config
         gains = context.press_gains
@@ -277,13 +279,17 @@ class TiltSearch(SearchStrategy):
 
     def step(self, time: float, observation: Observation, kinematics: PegKinematics) -> SearchAction:
         """Run the primitives until a tilt is seen, then move straight along the estimate."""
-        if self._estimate is None:
+        if self._estimate is None or self._releasing:
             return self._tilt(time, kinematics)
         return self._move(time, kinematics)
 
     def _tilt(self, time: float, kin: PegKinematics) -> SearchAction:
         c, ctx = self.config, self.context
         prim = self._primitive
+        if self._releasing and prim is not None and time - prim.t_start >= c.primitive_time:
+            self._releasing = False  # o_t was observed and the push released: Move
+            self._tilt_end = time
+            return self._move(time, kin)
         if prim is None or time - prim.t_start >= c.primitive_time:
             index = 0 if prim is None else prim.index + 1
             if index >= c.n_primitives:
@@ -298,36 +304,63 @@ class TiltSearch(SearchStrategy):
             prim.position_reference = kin.position_peg_in_world.copy()
             prim.rotation_reference = kin.rotation_peg_to_world.copy()
             return SearchAction(TILT, ctx.press_at(self._peg_centre))
-        angle = tilt_angle(prim.rotation_reference, kin.rotation_peg_to_world)
-        if angle >= c.fit_min_tilt:
-            prim.positions.append(kin.position_peg_in_world.copy())
-            prim.rotations.append(kin.rotation_peg_to_world.copy())
-        prim.tilted = prim.tilted or angle >= c.tilt_threshold
-        if prim.tilted and t >= c.ramp_time + c.hold_time:
-            self._observe(prim, time)
-            return self._move(time, kin)
+        if not self._releasing:
+            angle = tilt_angle(prim.rotation_reference, kin.rotation_peg_to_world)
+            if angle >= c.fit_min_tilt:
+                prim.positions.append(kin.position_peg_in_world.copy())
+                prim.rotations.append(kin.rotation_peg_to_world.copy())
+            prim.tilted = prim.tilted or angle >= c.tilt_threshold
+            if prim.tilted and t >= c.ramp_time + c.hold_time:
+                self._observe(prim)
+                self._releasing = True
         direction = c.first_angle + 2.0 * math.pi * prim.index / c.n_primitives
         rim_in_world = ctx.peg_radius * np.array([math.cos(direction), math.sin(direction), 0.0])
         rim_force = c.force_at(t)
-        # The centre press hands over to the rim force, so it does not hold the peg against tilting.
-        centre_force = ctx.press_force * max(0.0, 1.0 - rim_force / c.force) if t < c.ramp_time else 0.0
+        # The centre press hands over to the rim force (and back in the release), so that it does not
+        # hold the peg against tilting.
+        hold = c.ramp_time <= t < c.ramp_time + c.hold_time
+        centre_force = 0.0 if hold else ctx.press_force * max(0.0, 1.0 - rim_force / c.force)
         # {a} in {P}: the rim point, expressed in {P} at the reference pose.
         point_in_peg = prim.rotation_reference.T @ rim_in_world
         force = rim_force + centre_force
         point_in_peg = point_in_peg * (rim_force / force) if force > 0.0 else point_in_peg
         position = np.array([*self._peg_centre, ctx.position_start_in_world[2]])
+        release = (t - c.ramp_time - c.hold_time) / c.release_time if c.release_time > 0 else 1.0
         return SearchAction(
             TILT,
             Command(
                 position,
                 ctx.rpy_d,
-                self._tilt_gains,
+                self._gains_in_release(release) if release > 0.0 else self._tilt_gains,
                 wrench_ff_in_world=np.array([0.0, 0.0, -force, 0.0, 0.0, 0.0]),
                 point_ff_in_peg=point_in_peg,
             ),
         )
 
-    def _observe(self, prim: _Primitive, time: float) -> None:
+    def _gains_in_release(self, progress: float) -> ImpedanceGains:
+        """Roll and pitch stiffness and damping back from the tilt's to the press's, geometrically.
+
+        Switching from 1 to 1000 N m/rad at once would slam a tilted peg back (a 100 N m spike in
+        tau_ext); over the release the peg follows the rising stiffness smoothly.
+        """
+        s = min(max(progress, 0.0), 1.0)
+        low, high = self._tilt_gains, self.context.press_gains
+
+        def blend(a: float, b: float) -> float:
+            return a * (b / a) ** s if a > 0.0 and b > 0.0 else a + s * (b - a)
+
+        def blend3(
+            a: tuple[float, float, float], b: tuple[float, float, float]
+        ) -> tuple[float, float, float]:
+            return (blend(a[0], b[0]), blend(a[1], b[1]), blend(a[2], b[2]))
+
+        return dataclasses.replace(
+            low,
+            stiffness_rotation=blend3(low.stiffness_rotation, high.stiffness_rotation),
+            damping_rotation_in_tool=blend3(low.damping_rotation_in_tool, high.damping_rotation_in_tool),
+        )
+
+    def _observe(self, prim: _Primitive) -> None:
         ctx, c = self.context, self.config
         self._axis = fit_tilt_axis(
             prim.position_reference,
@@ -339,7 +372,6 @@ class TiltSearch(SearchStrategy):
             prim.position_reference[:2], self._axis, ctx.peg_radius, ctx.hole_radius, c.geometry
         )
         self._peg_centre = prim.position_reference[:2].copy()
-        self._tilt_end = time
 
     def _move(self, time: float, kin: PegKinematics) -> SearchAction:
         c, ctx = self.config, self.context

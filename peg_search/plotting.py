@@ -1,0 +1,302 @@
+"""Figures from saved results only: a trial folder (trial.json + log.npz) or a sweep folder.
+
+Nothing here runs a simulation. Figures go to ``DIR/figures/`` as PNG and PDF, with titles, axis
+labels with units, and legends.
+
+- trial: the paper's Fig. 8, a top view of {P}'s path with the start, the hole and the estimated
+  direction, and a timeline of the FSM state, {P}'s height, the tilt angle and |tau_ext|;
+- two trials: their paths side by side on the same axes scale;
+- sweep: polar maps over (dr, theta) of the outcome and of T_s per method, distributions of T_s,
+  l_s and epsilon, and Table I as a figure.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import itertools
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.patches import Circle
+
+from peg_search.errors import PegSearchError
+
+__all__ = [
+    "PlotError",
+    "SavedTrial",
+    "figure_sweep_distributions",
+    "figure_sweep_polar",
+    "figure_table_i",
+    "figure_timeline",
+    "figure_top_view",
+    "figure_trials_compared",
+    "load_trial",
+    "plot_folder",
+    "plot_sweep",
+    "plot_trial",
+    "plot_trials",
+]
+
+STATE_COLOURS = {
+    "Approach": "#9e9e9e", "Tilt": "#ff9800", "Move": "#2196f3", "Spiral": "#9c27b0", "Lissajous": "#795548",
+    "Insert": "#4caf50", "Finish": "#1b5e20", "Fail": "#d32f2f", "Reset": "#607d8b",
+}  # fmt: skip
+OUTCOME_COLOURS = {"success": "#2e7d32", "fail": "#d32f2f", "timeout": "#ff9800", "diverged": "#6a1b9a",
+                   "error": "#000000"}  # fmt: skip
+
+
+class PlotError(PegSearchError, ValueError):
+    """A folder holds nothing that can be plotted."""
+
+
+class SavedTrial:
+    """A trial read back from its folder."""
+
+    def __init__(self, folder: Path) -> None:
+        self.folder = folder
+        meta = json.loads((folder / "trial.json").read_text())
+        self.config: dict[str, Any] = meta["config"]
+        self.result: dict[str, Any] = meta["result"]
+        with np.load(folder / "log.npz") as log:
+            self.log = {k: log[k] for k in log.files}
+        self.hole = np.array(self.config["scene"]["hole_position"])
+        self.e_true = np.array(self.result["e_true_mm"]) * 1e-3
+        self.e_hat = (
+            None if self.result["e_estimate_mm"] is None else np.array(self.result["e_estimate_mm"]) * 1e-3
+        )
+        self.start_xy = self.hole[:2] - self.e_true  # p_hat: where the peg starts
+
+    @property
+    def label(self) -> str:
+        """e.g. ``tilt, dr 6.60 mm, theta -137.0 deg``."""
+        r = self.result
+        return f"{r['method']}, dr {r['dr_mm']:.2f} mm, theta {r['theta_deg']:.1f} deg"
+
+
+def load_trial(folder: Path) -> SavedTrial:
+    """Read a trial folder, or raise :class:`PlotError` saying what is missing."""
+    if not (folder / "trial.json").is_file() or not (folder / "log.npz").is_file():
+        raise PlotError(f"{folder} is not a trial folder (trial.json and log.npz expected)")
+    return SavedTrial(folder)
+
+
+def _save(fig: Figure, directory: Path, name: str) -> list[Path]:
+    directory.mkdir(parents=True, exist_ok=True)
+    paths = [directory / f"{name}.png", directory / f"{name}.pdf"]
+    for path in paths:
+        fig.savefig(path, dpi=150, bbox_inches="tight")
+    plt.close(fig)
+    return paths
+
+
+def _top_view(ax: plt.Axes, trial: SavedTrial, limit: float | None = None) -> None:
+    """{P}'s path in mm relative to the start, with hole, peg outline and estimate."""
+    scene = trial.config["scene"]
+    xy = (trial.log["position_peg_in_world"][:, :2] - trial.start_xy) * 1e3
+    hole = trial.e_true * 1e3
+    ax.add_patch(Circle(tuple(hole), scene["peg_radius"] * 1e3 + scene["clearance"] * 500, fill=False,
+                        color="k", lw=1.2, label="hole"))  # fmt: skip
+    ax.add_patch(Circle((0.0, 0.0), scene["peg_radius"] * 1e3, fill=False, color="r", ls="--", lw=1.0,
+                        label="peg at start"))  # fmt: skip
+    ax.plot(xy[:, 0], xy[:, 1], color="#1565c0", lw=0.8, label="{P} path")
+    ax.plot(0, 0, "o", color="k", ms=6, label="start")
+    ax.plot(*hole, "o", color="r", ms=6, label="hole centre")
+    if trial.e_hat is not None:
+        e_hat = trial.e_hat * 1e3
+        ax.annotate(
+            "", xy=tuple(e_hat), xytext=(0, 0), arrowprops={"arrowstyle": "->", "color": "#ff6f00", "lw": 1.5}
+        )
+        ax.plot(
+            [], [], color="#ff6f00", label=f"estimate (eps {trial.result['direction_error_deg']:.2f} deg)"
+        )
+    ax.set_aspect("equal")
+    if limit is not None:
+        ax.set_xlim(-limit, limit)
+        ax.set_ylim(-limit, limit)
+    ax.set_xlabel("x - x_start [mm]")
+    ax.set_ylabel("y - y_start [mm]")
+    ax.set_title(f"{trial.label}: {trial.result['outcome']}")
+    ax.legend(loc="upper right", fontsize=7)
+    ax.grid(alpha=0.3)
+
+
+def _tilt_deg(rpy: np.ndarray) -> np.ndarray:
+    """Angle between the peg axis and the vertical [deg], from roll-pitch-yaw of {P}."""
+    roll, pitch = rpy[:, 0], rpy[:, 1]
+    # z axis of R = Rz Ry Rx is (cy sp cr + sy sr, sy sp cr - cy sr, cp cr); its angle to -z:
+    return np.degrees(np.arccos(np.clip(-np.cos(pitch) * np.cos(roll), -1.0, 1.0)))
+
+
+def figure_top_view(trial: SavedTrial) -> Figure:
+    """The paper's Fig. 8: a top view of {P}'s path with the start, the hole and the estimate."""
+    fig, ax = plt.subplots(figsize=(6, 6))
+    _top_view(ax, trial)
+    return fig
+
+
+def figure_timeline(trial: SavedTrial) -> Figure:
+    """FSM state, {P}'s height, the tilt angle and |tau_ext| over time."""
+    log = trial.log
+    t = log["t"]
+    fig, axes = plt.subplots(4, 1, figsize=(9, 8), sharex=True)
+    timeline = trial.result["timeline"] + [[float(t[-1]) if len(t) else 0.0, "end"]]
+    for (t0, state), (t1, _) in itertools.pairwise(timeline):
+        axes[0].axvspan(
+            t0, max(t1, t0 + 1e-3), color=STATE_COLOURS.get(state, "#cccccc"), alpha=0.8, label=state
+        )
+    axes[0].set_yticks([])
+    axes[0].set_ylabel("FSM state")
+    handles, labels = axes[0].get_legend_handles_labels()
+    unique = dict(zip(labels, handles, strict=True))
+    axes[0].legend(unique.values(), unique.keys(), ncol=len(unique), fontsize=7, loc="upper center",
+                   bbox_to_anchor=(0.5, 1.45))  # fmt: skip
+    axes[1].plot(
+        t, (log["position_peg_in_world"][:, 2] - trial.hole[2]) * 1e3, color="#1565c0", label="{P} height"
+    )
+    axes[1].set_ylabel("height above\nhole top [mm]")
+    axes[2].plot(t, _tilt_deg(log["rpy_peg_in_world"]), color="#ff6f00", label="tilt")
+    axes[2].set_ylabel("peg tilt [deg]")
+    axes[3].plot(t, np.linalg.norm(log["tau_ext"], axis=1), color="#2e7d32", label="|tau_ext|")
+    axes[3].set_ylabel("|tau_ext| [N m]")
+    axes[3].set_xlabel("time [s]")
+    for ax in axes[1:]:
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper right", fontsize=7)
+    fig.suptitle(f"{trial.label}: {trial.result['outcome']} ({trial.result['reason']})", y=1.02)
+    return fig
+
+
+def plot_trial(trial: SavedTrial, directory: Path) -> list[Path]:
+    """The top view and the timeline of one trial, saved."""
+    return _save(figure_top_view(trial), directory, "trial_top_view") + _save(
+        figure_timeline(trial), directory, "trial_timeline"
+    )
+
+
+def figure_trials_compared(trials: Sequence[SavedTrial]) -> Figure:
+    """Several trials' top views side by side on the same axes scale."""
+    extent = 0.0
+    for trial in trials:
+        xy = (trial.log["position_peg_in_world"][:, :2] - trial.start_xy) * 1e3
+        extent = max(
+            extent, float(np.abs(xy).max()) if len(xy) else 0.0, float(np.abs(trial.e_true).max() * 1e3)
+        )
+    limit = extent + trial.config["scene"]["peg_radius"] * 1e3 + 1.0
+    fig, axes = plt.subplots(1, len(trials), figsize=(6 * len(trials), 6), squeeze=False)
+    for ax, trial in zip(axes[0], trials, strict=True):
+        _top_view(ax, trial, limit)
+    fig.suptitle("Paths of {P} on the same scale")
+    return fig
+
+
+def plot_trials(trials: Sequence[SavedTrial], directory: Path) -> list[Path]:
+    """Several trials' top views side by side, saved."""
+    return _save(figure_trials_compared(trials), directory, "trials_compared")
+
+
+def figure_sweep_polar(rows: Sequence[dict[str, Any]]) -> Figure:
+    """Polar maps over (dr, theta) of the outcome and of T_s, one column per method."""
+    methods = list(dict.fromkeys(r["method"] for r in rows))
+    fig, axes = plt.subplots(2, len(methods), subplot_kw={"projection": "polar"}, figsize=(5 * len(methods), 9),
+                             squeeze=False)  # fmt: skip
+    for k, method in enumerate(methods):
+        mine = [r for r in rows if r["method"] == method]
+        theta = np.radians([r["theta_deg"] for r in mine])
+        dr = np.array([r["dr_mm"] for r in mine])
+        ax = axes[0][k]
+        for outcome, colour in OUTCOME_COLOURS.items():
+            sel = [r["outcome"] == outcome for r in mine]
+            if any(sel):
+                ax.scatter(theta[sel], dr[sel], c=colour, s=14, label=f"{outcome} ({sum(sel)})")
+        ax.set_title(f"{method}: outcome over (dr [mm], theta)")
+        ax.legend(loc="lower left", fontsize=7, bbox_to_anchor=(-0.15, -0.15))
+        ax = axes[1][k]
+        ts = np.array(
+            [np.nan if r["search_time_s"] is None or not r["success"] else r["search_time_s"] for r in mine]
+        )
+        ok = np.isfinite(ts)
+        scatter = ax.scatter(theta[ok], dr[ok], c=ts[ok], s=14, cmap="viridis")
+        ax.scatter(theta[~ok], dr[~ok], marker="x", c="#d32f2f", s=14, label="no success")
+        fig.colorbar(scatter, ax=ax, label="search time T_s [s]", shrink=0.7, pad=0.12)
+        ax.set_title(f"{method}: T_s over (dr [mm], theta)")
+        if (~ok).any():
+            ax.legend(loc="lower left", fontsize=7, bbox_to_anchor=(-0.15, -0.15))
+    return fig
+
+
+def figure_sweep_distributions(rows: Sequence[dict[str, Any]]) -> Figure:
+    """Box plots of T_s, l_s (successes) and epsilon (every estimate) per method."""
+    methods = list(dict.fromkeys(r["method"] for r in rows))
+    metrics = [("search_time_s", "search time T_s [s]"), ("search_length_cm", "search length l_s [cm]"),
+               ("direction_error_deg", "direction error epsilon [deg]")]  # fmt: skip
+    fig, axes = plt.subplots(1, len(metrics), figsize=(5 * len(metrics), 4.5))
+    for ax, (metric, label) in zip(axes, metrics, strict=True):
+        data, names = [], []
+        for method in methods:
+            values = [r[metric] for r in rows if r["method"] == method and r[metric] is not None
+                      and (r["success"] or metric == "direction_error_deg")]  # fmt: skip
+            if values:
+                data.append(values)
+                names.append(f"{method} (n={len(values)})")
+        if data:
+            ax.boxplot(data, tick_labels=names)
+        ax.set_ylabel(label)
+        ax.set_title(label.split(" [")[0])
+        ax.grid(alpha=0.3, axis="y")
+    fig.suptitle("Distributions over the successful trials (epsilon: every estimate)")
+    return fig
+
+
+def figure_table_i(summaries: Sequence[dict[str, Any]]) -> Figure:
+    """Table I (this run beside the paper) as a figure."""
+    from peg_search.report import markdown
+
+    lines = [line.strip("|").split("|") for line in markdown(summaries).strip().splitlines()]
+    cells = [[c.strip() for c in line] for line in lines[2:]]
+    fig, ax = plt.subplots(figsize=(12, 0.6 + 0.45 * len(cells)))
+    ax.axis("off")
+    table = ax.table(cellText=cells, colLabels=[c.strip() for c in lines[0]], loc="center", cellLoc="center")
+    table.auto_set_font_size(False)
+    table.set_fontsize(9)
+    table.scale(1.0, 1.4)
+    ax.set_title("Table I: this run beside the paper (mean +- std over successes)")
+    return fig
+
+
+def plot_sweep(directory: Path, out: Path) -> list[Path]:
+    """Polar maps, distributions and Table I of a sweep folder, saved."""
+    from peg_search.report import table_i
+    from peg_search.results import ResultsStore
+
+    store = ResultsStore(directory, create=False)
+    rows = store.rows()
+    if not rows:
+        raise PlotError(f"{directory} holds no finished trials yet")
+    return (
+        _save(figure_sweep_polar(rows), out, "sweep_polar")
+        + _save(figure_sweep_distributions(rows), out, "sweep_distributions")
+        + _save(figure_table_i(table_i(store)), out, "table1")
+    )
+
+
+def plot_folder(folders: Sequence[Path]) -> list[Path]:
+    """Plot what each folder holds: one trial, several trials, or one sweep."""
+    if not folders:
+        raise PlotError("give a trial folder, several trial folders, or a sweep folder")
+    if len(folders) == 1 and (folders[0] / "results.sqlite").is_file():
+        return plot_sweep(folders[0], folders[0] / "figures")
+    trials = [load_trial(f) for f in folders]
+    if len(trials) == 1:
+        return plot_trial(trials[0], folders[0] / "figures")
+    paths = plot_trials(trials, folders[0] / "figures")
+    for trial in trials:
+        paths += plot_trial(trial, trial.folder / "figures")
+    return paths
