@@ -132,6 +132,12 @@ def sweep(
     clearance: Annotated[float, typer.Option(help="Diametral clearance of the hole [mm].")] = 1.0,
     out: Annotated[Path, typer.Option(help="Folder of the results store and logs.")] = Path("runs/sweep"),
     logs: Annotated[bool, typer.Option("--logs/--no-logs", help="Write each trial's log.")] = True,
+    backend: Annotated[
+        str, typer.Option(help="Where trials run: local processes, or a Ray cluster.")
+    ] = "local",
+    address: Annotated[
+        str | None, typer.Option(help="Ray cluster: auto or HOST:PORT (default: start a local one).")
+    ] = None,
 ) -> None:
     """Run (or resume) the paper's displacement sweep for each method, then print Table I."""
     from peg_search.console import SweepProgress, print_table_i
@@ -145,7 +151,14 @@ def sweep(
     )  # fmt: skip
     with SweepProgress(console) as progress:
         try:
-            store = run_sweep(config, out, on_result=progress.result, on_start=progress.start)
+            store = run_sweep(
+                config,
+                out,
+                on_result=progress.result,
+                on_start=progress.start,
+                backend=backend,
+                address=address,
+            )
         except KeyboardInterrupt:
             console.print(
                 f"interrupted: finished trials are stored in {out}; rerun the same command to resume"

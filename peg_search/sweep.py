@@ -15,7 +15,6 @@ import hashlib
 import json
 import math
 import os
-import shutil
 import traceback
 from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -33,11 +32,12 @@ from peg_search.fsm import FsmConfig
 from peg_search.results import ResultsStore
 from peg_search.rig import Rig
 from peg_search.strategies import STRATEGIES
-from peg_search.trial import TrialConfig, run_trial, save_trial, versions
+from peg_search.trial import TrialConfig, run_trial, save_trial, trial_files, versions, write_files
 
 __all__ = ["FAULT_ENV", "SweepConfig", "SweepTask", "grid", "run_sweep"]
 
-#: Test hook: ``"method:i_r:i_theta"`` makes that trial's law return NaN torques (it diverges).
+#: Test hook: ``"method:i_r:i_theta"`` makes that trial's law return NaN torques (it diverges);
+#: ``"crash@method:i_r:i_theta"`` kills its worker process instead.
 FAULT_ENV = "PEG_SEARCH_FAULT"
 
 
@@ -134,12 +134,21 @@ def log_folder(directory: Path, task: SweepTask) -> Path:
 _RIGS: dict[SceneConfig, Rig] = {}
 
 
-def _run_task(task: SweepTask, log_dir: str | None, params_hash: str) -> dict[str, Any]:
-    """Worker: one trial to a result row (never raises for the trial's own failures)."""
+def _run_task(
+    task: SweepTask, log_dir: str | None, params_hash: str, return_files: bool = False
+) -> dict[str, Any]:
+    """Worker: one trial to a result row (never raises for the trial's own failures).
+
+    With ``log_dir`` the worker writes the trial's log there; with ``return_files`` (no shared
+    filesystem) it returns the files in the row under ``"_files"`` for the driver to write.
+    """
     fault = os.environ.get(FAULT_ENV, "")
     config = task.config
-    if fault == f"{task.method}:{task.i_r}:{task.i_theta}":
+    key = f"{task.method}:{task.i_r}:{task.i_theta}"
+    if fault == key:
         config = dataclasses.replace(config, fault="nan_torque")
+    elif fault == f"crash@{key}":
+        os._exit(13)
     row: dict[str, Any] = {
         "method": task.method, "i_r": task.i_r, "i_theta": task.i_theta, "dr_mm": config.dr * 1e3,
         "theta_deg": math.degrees(config.theta), "seed": config.seed, "params_hash": params_hash,
@@ -162,14 +171,10 @@ def _run_task(task: SweepTask, log_dir: str | None, params_hash: str) -> dict[st
             e_estimate_y_mm=None if e_hat is None else float(e_hat[1]),
             sim_time_s=summary["sim_time_s"], wall_time_s=summary["wall_time_s"],
         )  # fmt: skip
-        if log_dir is not None:
-            final = Path(log_dir)
-            partial = final.with_name(final.name + ".partial")
-            shutil.rmtree(partial, ignore_errors=True)
-            save_trial(result, config, partial)
-            shutil.rmtree(final, ignore_errors=True)
-            partial.rename(final)
-            row["log_dir"] = str(final)
+        if return_files:
+            row["_files"] = trial_files(result, config)
+        elif log_dir is not None:
+            row["log_dir"] = str(save_trial(result, config, Path(log_dir)))
     except Exception as exc:  # the trial failed in a way run_trial does not catch: record why
         last = traceback.extract_tb(exc.__traceback__)[-1]
         row.update(
@@ -177,6 +182,22 @@ def _run_task(task: SweepTask, log_dir: str | None, params_hash: str) -> dict[st
             reason=f"{type(exc).__name__}: {exc} (at {Path(last.filename).name}:{last.lineno})",
         )
     return row
+
+
+def store_row(
+    store: ResultsStore,
+    directory: Path,
+    row: dict[str, Any],
+    on_result: Callable[[dict[str, Any]], None] | None,
+) -> None:
+    """In the main process: write the files a worker returned, then store the row, then report it."""
+    files = row.pop("_files", None)
+    if files is not None:
+        folder = log_folder(directory, SweepTask(row["method"], row["i_r"], row["i_theta"], None))  # type: ignore[arg-type]
+        row["log_dir"] = str(write_files(files, folder))
+    store.add(row)
+    if on_result is not None:
+        on_result(row)
 
 
 def _crash_row(task: SweepTask, params_hash: str) -> dict[str, Any]:
@@ -193,6 +214,8 @@ def run_sweep(
     directory: Path,
     on_result: Callable[[dict[str, Any]], None] | None = None,
     on_start: Callable[[int, int], None] | None = None,
+    backend: str = "local",
+    address: str | None = None,
 ) -> ResultsStore:
     """Run (or resume) a sweep into ``directory``.
 
@@ -201,10 +224,14 @@ def run_sweep(
         directory: Its folder: the store and, with ``config.logs``, the logs.
         on_result: Called in the main process after each trial is stored, with its row.
         on_start: Called once with (trials to run now, trials already stored).
+        backend: ``"local"`` (worker processes here) or ``"ray"`` (a Ray cluster).
+        address: Ray only: the cluster (``"auto"``, ``"HOST:PORT"``); None starts a local one.
 
     Returns:
         The store, open.
     """
+    if backend not in ("local", "ray"):
+        raise UnknownNameError("--backend", backend, ("local", "ray"))
     store = ResultsStore(directory)
     params_hash = config.experiment_hash()
     store.claim(config.experiment(), params_hash)
@@ -212,6 +239,12 @@ def run_sweep(
     tasks = [t for t in grid(config) if (t.method, t.i_r, t.i_theta) not in done]
     if on_start is not None:
         on_start(len(tasks), len(done))
+    if backend == "ray":
+        from peg_search.ray_backend import run_on_ray
+
+        run_on_ray(config, directory, tasks, params_hash, lambda row: store_row(store, directory, row, on_result),
+                   address)  # fmt: skip
+        return store
     crashes: dict[tuple[str, int, int], int] = {}
     pending = list(tasks)
     while pending:
@@ -274,9 +307,7 @@ def _run_pool(
                         else:
                             retry.append(task)
                             continue
-                    store.add(row)
-                    if on_result is not None:
-                        on_result(row)
+                    store_row(store, directory, row, on_result)
                     submit()
         except KeyboardInterrupt:
             pool.shutdown(wait=False, cancel_futures=True)

@@ -8,9 +8,11 @@ and records what happened. The FSM and the strategy see observations alone.
 from __future__ import annotations
 
 import dataclasses
+import io
 import json
 import math
 import platform
+import shutil
 import time as wallclock
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -29,7 +31,16 @@ from peg_search.rig import START_HEIGHT, Rig
 from peg_search.sensing import Observation, SensorNoise
 from peg_search.strategies import STRATEGIES, make_strategy
 
-__all__ = ["TrialConfig", "TrialLog", "TrialResult", "TrialRunner", "run_trial", "save_trial"]
+__all__ = [
+    "TrialConfig",
+    "TrialLog",
+    "TrialResult",
+    "TrialRunner",
+    "run_trial",
+    "save_trial",
+    "trial_files",
+    "write_files",
+]
 
 #: FSM rate [Hz] (paper Sec. VI-A).
 FSM_RATE = 50.0
@@ -379,16 +390,31 @@ def versions() -> dict[str, str]:
     }
 
 
-def save_trial(result: TrialResult, config: TrialConfig, directory: Path) -> Path:
-    """Write ``trial.json`` (parameters, result, versions) and ``log.npz`` (time series) to a folder.
-
-    Returns:
-        The folder.
-    """
-    directory.mkdir(parents=True, exist_ok=True)
+def trial_files(result: TrialResult, config: TrialConfig) -> dict[str, bytes]:
+    """The trial's files as bytes: ``trial.json`` (parameters, result, versions), ``log.npz``."""
     log = result.log
     arrays = {name: getattr(log, name) for name in TrialLog._fields if name != "timeline"}
-    np.savez_compressed(directory / "log.npz", state_names=np.array(STATE_NAMES), **arrays)
+    buffer = io.BytesIO()
+    np.savez_compressed(buffer, state_names=np.array(STATE_NAMES), **arrays)
     meta = {"config": config.to_dict(), "result": result.summary(), "versions": versions()}
-    (directory / "trial.json").write_text(json.dumps(meta, indent=2, default=float) + "\n")
+    return {
+        "log.npz": buffer.getvalue(),
+        "trial.json": (json.dumps(meta, indent=2, default=float) + "\n").encode(),
+    }
+
+
+def write_files(files: dict[str, bytes], directory: Path) -> Path:
+    """Write files into a folder atomically: into ``NAME.partial``, then renamed into place."""
+    partial = directory.with_name(directory.name + ".partial")
+    shutil.rmtree(partial, ignore_errors=True)
+    partial.mkdir(parents=True)
+    for name, data in files.items():
+        (partial / name).write_bytes(data)
+    shutil.rmtree(directory, ignore_errors=True)
+    partial.rename(directory)
     return directory
+
+
+def save_trial(result: TrialResult, config: TrialConfig, directory: Path) -> Path:
+    """Write ``trial.json`` and ``log.npz`` (:func:`trial_files`) to a folder; returns it."""
+    return write_files(trial_files(result, config), directory)

@@ -148,3 +148,36 @@ def test_report_on_an_unreadable_folder(tmp_path, capsys):
     assert main(["report", str(folder)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error: ")
+
+
+def test_a_worker_that_dies_is_replaced_and_its_trial_recorded(tmp_path, monkeypatch):
+    monkeypatch.setenv(FAULT_ENV, "crash@tilt:0:0")
+    config = SweepConfig(methods=("tilt",), radii=1, angles=2, workers=2, logs=False)
+    rows = {(r["i_r"], r["i_theta"]): r for r in run_sweep(config, tmp_path / "s").rows()}
+    assert len(rows) == 2
+    assert rows[(0, 0)]["outcome"] == "error" and "died twice" in rows[(0, 0)]["reason"]
+    assert rows[(0, 1)]["success"]
+
+
+def test_ray_backend_runs_resumes_and_reports(tmp_path, capsys):
+    pytest.importorskip("ray")
+    out = tmp_path / "ray"
+    args = ["sweep", "--backend", "ray", "--methods", "tilt", "--radii", "1", "--angles", "2", "--out", str(out)]
+    assert main(args) == 0
+    capsys.readouterr()
+    assert main(["report", str(out), "--json"]) == 0
+    payload = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert payload["methods"][0]["n"] == 2
+    rows = ResultsStore(out, create=False).rows()
+    assert all(Path(r["log_dir"]).joinpath("log.npz").is_file() for r in rows)  # written by the driver
+    assert main(args) == 0
+    assert "0 to run" in capsys.readouterr().out
+    assert len(ResultsStore(out, create=False).rows()) == 2
+
+
+def test_ray_backend_without_ray_says_how_to_install(tmp_path, monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "ray", None)  # import ray -> ImportError
+    args = ["sweep", "--backend", "ray", "--methods", "tilt", "--radii", "1", "--angles", "1", "--out", str(tmp_path)]
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "pip install" in err[0] and "[ray]" in err[0]
