@@ -99,3 +99,34 @@ def run_benchmark(steps: int = 2000, repeats: int = 3, scene: SceneConfig | None
         "n_segments": config.scene.n_segments,
         "state_at_end": state,
     }
+
+
+def run_throughput(trials: int = 4, worker_counts: tuple[int, ...] = (1, 2)) -> dict[str, float]:
+    """Sweep throughput in trials per minute, for tilt and spiral, for each worker count.
+
+    Each measurement is a real :func:`~peg_search.sweep.run_sweep` (process start-up, store and logs
+    included) of the same ``trials`` displacements spread over the paper's grid, into a temporary
+    folder.
+
+    Returns:
+        ``{method}_trials_per_min_{n}w`` for each method and worker count, and the scaling
+        ``{method}_scaling_{n}w`` relative to one worker.
+    """
+    import tempfile
+    from pathlib import Path
+
+    from peg_search.sweep import SweepConfig, run_sweep
+
+    figures: dict[str, float] = {}
+    for method in ("tilt", "spiral"):
+        for workers in worker_counts:
+            config = SweepConfig(methods=(method,), radii=trials, angles=1, workers=workers)
+            with tempfile.TemporaryDirectory() as tmp:
+                start = time.perf_counter()
+                run_sweep(config, Path(tmp) / "sweep").close()
+                elapsed = time.perf_counter() - start
+            figures[f"{method}_trials_per_min_{workers}w"] = 60.0 * trials / elapsed
+        base = figures[f"{method}_trials_per_min_{worker_counts[0]}w"]
+        for workers in worker_counts[1:]:
+            figures[f"{method}_scaling_{workers}w"] = figures[f"{method}_trials_per_min_{workers}w"] / base
+    return figures

@@ -105,13 +105,18 @@ def view(
 def bench(
     steps: Annotated[int, typer.Option(min=20, help="1 ms steps per timing.")] = 2000,
     repeats: Annotated[int, typer.Option(min=1, help="Timings per kind; the fastest counts.")] = 3,
+    throughput: Annotated[
+        bool, typer.Option(help="Also measure sweep throughput (trials/min) with 1 and 2 workers.")
+    ] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print the figures as one JSON line.")] = False,
 ) -> None:
-    """Time one 1 ms step: bare mj_step and the full control step, peg pressed on the plate."""
-    from peg_search.bench import run_benchmark
+    """Time one 1 ms step: bare mj_step and the full control step, peg sliding on the plate."""
+    from peg_search.bench import run_benchmark, run_throughput
     from peg_search.console import print_benchmark
 
     figures = run_benchmark(steps=steps, repeats=repeats)
+    if throughput:
+        figures |= run_throughput()
     if as_json:
         _print_json(figures)
     else:
