@@ -22,6 +22,12 @@ app = typer.Typer(
 console = Console()
 
 
+# Options that several commands share.
+DrOption = Annotated[float, typer.Option(help="Distance of the hole from the peg's start [mm].")]
+ThetaOption = Annotated[float, typer.Option(help="Direction of the displacement [deg], -360..360.")]
+MethodOption = Annotated[str, typer.Option(help="Search strategy: tilt, spiral or lissajous.")]
+
+
 def _print_json(payload: object) -> None:
     """One JSON object on the last line of stdout."""
     sys.stdout.write(json.dumps(payload, default=float) + "\n")
@@ -29,9 +35,9 @@ def _print_json(payload: object) -> None:
 
 @app.command()
 def trial(
-    dr: Annotated[float, typer.Option(help="Distance of the hole from the peg's start [mm].")] = 6.6,
-    theta: Annotated[float, typer.Option(help="Direction of the displacement [deg], -360..360.")] = -137.0,
-    method: Annotated[str, typer.Option(help="Search strategy: tilt, spiral or lissajous.")] = "tilt",
+    dr: DrOption = 6.6,
+    theta: ThetaOption = -137.0,
+    method: MethodOption = "tilt",
     clearance: Annotated[float, typer.Option(help="Diametral clearance of the hole [mm].")] = 1.0,
     peg_radius: Annotated[float, typer.Option("--peg-radius", help="Peg radius [mm].")] = 10.0,
     time_limit: Annotated[float, typer.Option("--time-limit", help="Time limit of the trial [s].")] = 150.0,
@@ -87,9 +93,9 @@ def trial(
 
 @app.command()
 def view(
-    dr: Annotated[float, typer.Option(help="Distance of the hole from the peg's start [mm].")] = 6.6,
-    theta: Annotated[float, typer.Option(help="Direction of the displacement [deg], -360..360.")] = -137.0,
-    method: Annotated[str, typer.Option(help="Search strategy: tilt, spiral or lissajous.")] = "tilt",
+    dr: DrOption = 6.6,
+    theta: ThetaOption = -137.0,
+    method: MethodOption = "tilt",
     speed: Annotated[float, typer.Option(help="Simulated seconds per wall second.")] = 1.0,
 ) -> None:
     """Run a trial in MuJoCo's interactive viewer (needs a display)."""
