@@ -111,6 +111,7 @@ def view(
 def bench(
     steps: Annotated[int, typer.Option(min=20, help="1 ms steps per timing.")] = 2000,
     repeats: Annotated[int, typer.Option(min=1, help="Timings per kind; the fastest counts.")] = 3,
+    segments: Annotated[int, typer.Option(min=8, help="Boxes in the hole's ring.")] = 32,
     throughput: Annotated[
         bool, typer.Option(help="Also measure sweep throughput (trials/min) with 1 and 2 workers.")
     ] = False,
@@ -120,7 +121,9 @@ def bench(
     from peg_search.bench import run_benchmark, run_throughput
     from peg_search.console import print_benchmark
 
-    figures = run_benchmark(steps=steps, repeats=repeats)
+    from peg_search.config import SceneConfig
+
+    figures = run_benchmark(steps=steps, repeats=repeats, scene=SceneConfig(n_segments=segments))
     if throughput:
         figures |= run_throughput()
     if as_json:

@@ -54,3 +54,12 @@ def test_bad_input_is_one_line_and_exit_code_2(args, needle, capsys):
     assert len(lines) == 1, captured.err
     assert lines[0].startswith("error: ") and needle in lines[0]
     assert "Traceback" not in captured.err + captured.out
+
+
+def test_bench_prints_its_figures_as_json(capsys):
+    """The benchmark runs and reports its figures (their values are measured, not asserted)."""
+    assert main(["bench", "--steps", "100", "--repeats", "1", "--json"]) == 0
+    figures = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    for key in ("bare_step_us", "control_step_us", "ratio", "rtf", "contacts_control", "contacts_bare"):
+        assert figures[key] > 0
+    assert figures["contacts_control"] == figures["contacts_bare"]  # the same trajectory

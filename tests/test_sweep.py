@@ -162,7 +162,19 @@ def test_a_worker_that_dies_is_replaced_and_its_trial_recorded(tmp_path, monkeyp
 def test_ray_backend_runs_resumes_and_reports(tmp_path, capsys):
     pytest.importorskip("ray")
     out = tmp_path / "ray"
-    args = ["sweep", "--backend", "ray", "--methods", "tilt", "--radii", "1", "--angles", "2", "--out", str(out)]
+    args = [
+        "sweep",
+        "--backend",
+        "ray",
+        "--methods",
+        "tilt",
+        "--radii",
+        "1",
+        "--angles",
+        "2",
+        "--out",
+        str(out),
+    ]
     assert main(args) == 0
     capsys.readouterr()
     assert main(["report", str(out), "--json"]) == 0
@@ -177,7 +189,19 @@ def test_ray_backend_runs_resumes_and_reports(tmp_path, capsys):
 
 def test_ray_backend_without_ray_says_how_to_install(tmp_path, monkeypatch, capsys):
     monkeypatch.setitem(sys.modules, "ray", None)  # import ray -> ImportError
-    args = ["sweep", "--backend", "ray", "--methods", "tilt", "--radii", "1", "--angles", "1", "--out", str(tmp_path)]
+    args = [
+        "sweep",
+        "--backend",
+        "ray",
+        "--methods",
+        "tilt",
+        "--radii",
+        "1",
+        "--angles",
+        "1",
+        "--out",
+        str(tmp_path),
+    ]
     assert main(args) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "pip install" in err[0] and "[ray]" in err[0]
