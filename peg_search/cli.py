@@ -119,9 +119,8 @@ def bench(
 ) -> None:
     """Time one 1 ms step: bare mj_step and the full control step, peg sliding on the plate."""
     from peg_search.bench import run_benchmark, run_throughput
-    from peg_search.console import print_benchmark
-
     from peg_search.config import SceneConfig
+    from peg_search.console import print_benchmark
 
     figures = run_benchmark(steps=steps, repeats=repeats, scene=SceneConfig(n_segments=segments))
     if throughput:
