@@ -159,8 +159,11 @@ def test_a_worker_that_dies_is_replaced_and_its_trial_recorded(tmp_path, monkeyp
     assert rows[(0, 1)]["success"]
 
 
-def test_ray_backend_runs_resumes_and_reports(tmp_path, capsys):
+def test_ray_backend_runs_resumes_and_reports(tmp_path, capsys, monkeypatch):
+    """A local Ray instance (2 CPUs here) runs a 1 x 2 sweep; a trial whose worker dies on every
+    try is retried by Ray, then stored as failed with Ray's reason; a rerun runs nothing."""
     pytest.importorskip("ray")
+    monkeypatch.setenv(FAULT_ENV, "crash@tilt:0:0")  # inherited by the Ray workers
     out = tmp_path / "ray"
     args = [
         "sweep",
@@ -179,9 +182,11 @@ def test_ray_backend_runs_resumes_and_reports(tmp_path, capsys):
     capsys.readouterr()
     assert main(["report", str(out), "--json"]) == 0
     payload = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
-    assert payload["methods"][0]["n"] == 2
-    rows = ResultsStore(out, create=False).rows()
-    assert all(Path(r["log_dir"]).joinpath("log.npz").is_file() for r in rows)  # written by the driver
+    assert payload["methods"][0]["n"] == 2 and payload["methods"][0]["successes"] == 1
+    rows = {(r["i_r"], r["i_theta"]): r for r in ResultsStore(out, create=False).rows()}
+    assert rows[(0, 0)]["outcome"] == "error" and "lost on Ray after 2 retries" in rows[(0, 0)]["reason"]
+    assert rows[(0, 1)]["success"]
+    assert Path(rows[(0, 1)]["log_dir"]).joinpath("log.npz").is_file()  # written by the driver
     assert main(args) == 0
     assert "0 to run" in capsys.readouterr().out
     assert len(ResultsStore(out, create=False).rows()) == 2
