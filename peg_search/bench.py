@@ -75,7 +75,7 @@ def run_benchmark(steps: int = 2000, repeats: int = 3, scene: SceneConfig | None
         controls.append(tau.copy())
         return tau
 
-    runner._law = recording_law  # type: ignore[method-assign]
+    runner._law = recording_law
     for _ in range(ticks):
         runner.tick()
     torques = np.array(controls)

@@ -80,6 +80,7 @@ class Simulator:
         self.model = scene.mj_model
         self._data = mujoco.MjData(self.model)
         self.noise = noise or SensorNoise()
+        self._noisy = self.noise.active
         self._rng = np.random.default_rng(seed)
         model = self.model
         self._qpos_adr = np.array([model.jnt_qposadr[model.joint(n).id] for n in ARM_JOINTS])
@@ -139,7 +140,7 @@ class Simulator:
         """
         m, d = self.model, self._data
         mujoco.mj_step1(m, d)
-        if self.noise.active:
+        if self._noisy:
             obs = self.observe()
         else:
             q, dq, tau_ext = self._views

@@ -286,11 +286,19 @@ class TrialRunner:
         self.outcome: Outcome | None = None
         self.reason = ""
 
-    def _law(self, obs: Observation) -> np.ndarray:
-        tau = self.rig.controller.torque(obs.q, obs.dq, self._command[0])
-        if self.config.fault == "nan_torque" and obs.time >= 1.0:
-            tau[:] = np.nan
-        return tau
+        torque = self.rig.controller.torque
+        command = self._command
+
+        def law(obs: Observation) -> np.ndarray:
+            return torque(obs.q, obs.dq, command[0])
+
+        def faulty_law(obs: Observation) -> np.ndarray:  # the test hook: NaN torques from 1 s on
+            tau = torque(obs.q, obs.dq, command[0])
+            if obs.time >= 1.0:
+                tau[:] = np.nan
+            return tau
+
+        self._law = faulty_law if config.fault == "nan_torque" else law
 
     @property
     def done(self) -> bool:
