@@ -23,6 +23,11 @@ console = Console()
 
 
 # Options that several commands share.
+QNoise = Annotated[float, typer.Option("--q-noise", help="Sensor noise: std of each joint position [rad].")]
+DqNoise = Annotated[
+    float, typer.Option("--dq-noise", help="Sensor noise: std of each joint velocity [rad/s].")
+]
+TauNoise = Annotated[float, typer.Option("--tau-noise", help="Sensor noise: std of each tau_ext [N m].")]
 DrOption = Annotated[float, typer.Option(help="Distance of the hole from the peg's start [mm].")]
 ThetaOption = Annotated[float, typer.Option(help="Direction of the displacement [deg], -360..360.")]
 MethodOption = Annotated[str, typer.Option(help="Search strategy: tilt, spiral or lissajous.")]
@@ -54,6 +59,9 @@ def trial(
         str, typer.Option(help="Spiral: constant 'angular' or 'linear' speed.")
     ] = "angular",
     lissajous_speed: Annotated[float, typer.Option(help="Lissajous: mean path speed [mm/s].")] = 20.0,
+    q_noise: QNoise = 0.0,
+    dq_noise: DqNoise = 0.0,
+    tau_noise: TauNoise = 0.0,
     seed: Annotated[int, typer.Option(help="Seed of everything random.")] = 0,
     out: Annotated[Path | None, typer.Option(help="Folder for log.npz and trial.json.")] = None,
     video: Annotated[Path | None, typer.Option(help="Also render the trial to this video (.mp4).")] = None,
@@ -69,6 +77,7 @@ def trial(
         method=method, dr_mm=dr, theta_deg=theta, clearance_mm=clearance, peg_radius_mm=peg_radius,
         time_limit_s=time_limit, seed=seed, geometry=geometry, retries=retries, spiral_pitch_mm=spiral_pitch,
         spiral_speed=spiral_speed, spiral_mode=spiral_mode, lissajous_speed_mm_s=lissajous_speed,
+        q_noise=q_noise, dq_noise=dq_noise, tau_noise=tau_noise,
     )  # fmt: skip
     if config.aligned and not as_json:
         console.print(
@@ -145,6 +154,9 @@ def sweep(
     clearance: Annotated[float, typer.Option(help="Diametral clearance of the hole [mm].")] = 1.0,
     out: Annotated[Path, typer.Option(help="Folder of the results store and logs.")] = Path("runs/sweep"),
     logs: Annotated[bool, typer.Option("--logs/--no-logs", help="Write each trial's log.")] = True,
+    q_noise: QNoise = 0.0,
+    dq_noise: DqNoise = 0.0,
+    tau_noise: TauNoise = 0.0,
     backend: Annotated[
         str, typer.Option(help="Where trials run: local processes, or a Ray cluster.")
     ] = "local",
@@ -160,7 +172,8 @@ def sweep(
 
     config = sweep_config(
         methods=methods, radii=radii, angles=angles, dr_min_mm=dr_min, dr_max_mm=dr_max, workers=workers,
-        time_limit_s=time_limit, clearance_mm=clearance, logs=logs,
+        time_limit_s=time_limit, clearance_mm=clearance, logs=logs, q_noise=q_noise, dq_noise=dq_noise,
+        tau_noise=tau_noise,
     )  # fmt: skip
     with SweepProgress(console) as progress:
         try:

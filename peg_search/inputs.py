@@ -12,6 +12,7 @@ import os
 from peg_search.config import SceneConfig
 from peg_search.errors import InvalidParameterError, UnknownNameError
 from peg_search.fsm import FsmConfig
+from peg_search.sensing import SensorNoise
 from peg_search.strategies import STRATEGIES
 from peg_search.strategies.lissajous import LissajousConfig
 from peg_search.strategies.spiral import SpiralConfig
@@ -19,7 +20,7 @@ from peg_search.strategies.tilt import TiltConfig
 from peg_search.sweep import SweepConfig
 from peg_search.trial import TrialConfig
 
-__all__ = ["finite", "sweep_config", "trial_config"]
+__all__ = ["finite", "sensor_noise", "sweep_config", "trial_config"]
 
 
 def finite(flag: str, value: float, low: float | None = None, high: float | None = None, *, unit: str = "",
@@ -74,6 +75,9 @@ def trial_config(
     spiral_speed: float = 0.8,
     spiral_mode: str = "angular",
     lissajous_speed_mm_s: float = 20.0,
+    q_noise: float = 0.0,
+    dq_noise: float = 0.0,
+    tau_noise: float = 0.0,
 ) -> TrialConfig:
     """A :class:`TrialConfig` from the ``peg-search trial`` flags.
 
@@ -115,6 +119,7 @@ def trial_config(
         speed = finite("--lissajous-speed", lissajous_speed_mm_s, 0.0, unit="mm/s", low_open=True)
         strategy = LissajousConfig(speed=speed * 1e-3)
     return TrialConfig(
+        noise=sensor_noise(q_noise, dq_noise, tau_noise),
         method=method,
         dr=dr * 1e-3,
         theta=math.radians(theta),
@@ -123,6 +128,15 @@ def trial_config(
         strategy=strategy,
         time_limit=time_limit,
         seed=seed,
+    )
+
+
+def sensor_noise(q_noise: float, dq_noise: float, tau_noise: float) -> SensorNoise:
+    """A :class:`SensorNoise` from the ``--q-noise``, ``--dq-noise`` and ``--tau-noise`` flags."""
+    return SensorNoise(
+        q_std=finite("--q-noise", q_noise, 0.0, unit="rad"),
+        dq_std=finite("--dq-noise", dq_noise, 0.0, unit="rad/s"),
+        tau_ext_std=finite("--tau-noise", tau_noise, 0.0, unit="N m"),
     )
 
 
@@ -137,6 +151,9 @@ def sweep_config(
     time_limit_s: float = 150.0,
     clearance_mm: float = 1.0,
     logs: bool = True,
+    q_noise: float = 0.0,
+    dq_noise: float = 0.0,
+    tau_noise: float = 0.0,
 ) -> SweepConfig:
     """A :class:`SweepConfig` from the ``peg-search sweep`` flags.
 
@@ -167,4 +184,5 @@ def sweep_config(
     return SweepConfig(
         methods=names, radii=radii, angles=angles, dr_min=dr_min * 1e-3, dr_max=dr_max * 1e-3, scene=scene,
         time_limit=time_limit, workers=workers or (os.cpu_count() or 1), logs=logs,
+        noise=sensor_noise(q_noise, dq_noise, tau_noise),
     )  # fmt: skip

@@ -31,6 +31,7 @@ from peg_search.errors import InvalidParameterError, UnknownNameError
 from peg_search.fsm import FsmConfig
 from peg_search.results import ResultsStore
 from peg_search.rig import Rig
+from peg_search.sensing import SensorNoise
 from peg_search.strategies import STRATEGIES
 from peg_search.trial import TrialConfig, run_trial, save_trial, trial_files, versions, write_files
 
@@ -55,6 +56,7 @@ class SweepConfig:
         scene: Geometry and contact parameters.
         fsm: FSM parameters.
         time_limit: Time limit of each trial [s].
+        noise: Sensor noise of every trial.
         seed: Seed of each trial [-].
         workers: Worker processes [-].
         logs: Whether each trial's log is written beside the store.
@@ -68,6 +70,7 @@ class SweepConfig:
     scene: SceneConfig = field(default_factory=SceneConfig)
     fsm: FsmConfig = field(default_factory=FsmConfig)
     time_limit: float = 150.0
+    noise: SensorNoise = field(default_factory=SensorNoise)
     seed: int = 0
     workers: int = field(default_factory=lambda: os.cpu_count() or 1)
     logs: bool = True
@@ -121,7 +124,7 @@ def grid(config: SweepConfig) -> Iterator[SweepTask]:
             for i_theta, theta in enumerate(angles):
                 trial = TrialConfig(
                     method=method, dr=float(dr), theta=float(theta), scene=config.scene, fsm=config.fsm,
-                    time_limit=config.time_limit, seed=config.seed,
+                    time_limit=config.time_limit, seed=config.seed, noise=config.noise,
                 )  # fmt: skip
                 yield SweepTask(method, i_r, i_theta, trial)
 
@@ -131,7 +134,7 @@ def log_folder(directory: Path, task: SweepTask) -> Path:
     return directory / "logs" / task.method / f"r{task.i_r:02d}_t{task.i_theta:02d}"
 
 
-_RIGS: dict[SceneConfig, Rig] = {}
+_RIGS: dict[tuple[SceneConfig, SensorNoise], Rig] = {}
 
 
 def _run_task(
@@ -155,9 +158,9 @@ def _run_task(
         "versions": json.dumps(versions()), "success": 0,
     }  # fmt: skip
     try:
-        rig = _RIGS.get(config.scene)
+        rig = _RIGS.get((config.scene, config.noise))
         if rig is None:
-            rig = _RIGS[config.scene] = Rig.build(config.scene, config.noise, config.seed)
+            rig = _RIGS[(config.scene, config.noise)] = Rig.build(config.scene, config.noise, config.seed)
         result = run_trial(config, rig)
         summary = result.summary()
         m = result.metrics

@@ -45,6 +45,8 @@ def test_human_summary_names_the_outcome(tmp_path, capsys):
         (["--method", "spiral", "--spiral-speed", "0"], "--spiral-speed"),
         (["--method", "spiral", "--spiral-mode", "wobbly"], "angular"),
         (["--method", "lissajous", "--lissajous-speed", "-2"], "--lissajous-speed"),
+        (["--q-noise", "-1e-4"], "--q-noise"),
+        (["--tau-noise", "nan"], "--tau-noise"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_code_2(args, needle, capsys):

@@ -69,3 +69,13 @@ def test_time_limit_ends_a_trial_as_timeout():
     assert result.outcome == "timeout" and not result.metrics.success
     assert result.sim_time_s == pytest.approx(2.0, abs=0.03)
     assert result.log.timeline[-1][1] == "Fail"
+
+
+def test_a_noisy_trial_is_reproducible_by_its_seed():
+    from peg_search.sensing import SensorNoise
+
+    noise = SensorNoise(q_std=1e-5, dq_std=1e-3, tau_ext_std=0.1)
+    a, b, c = (run_trial(TrialConfig(dr=0.010, theta=0.0, noise=noise, seed=s)) for s in (3, 3, 4))
+    assert a.metrics == b.metrics and a.metrics.success
+    np.testing.assert_array_equal(a.log.tau_ext, b.log.tau_ext)
+    assert not np.array_equal(a.log.tau_ext, c.log.tau_ext)
