@@ -159,13 +159,8 @@ def test_a_worker_that_dies_is_replaced_and_its_trial_recorded(tmp_path, monkeyp
     assert rows[(0, 1)]["success"]
 
 
-def test_ray_backend_runs_resumes_and_reports(tmp_path, capsys, monkeypatch):
-    """A local Ray instance (2 CPUs here) runs a 1 x 2 sweep; a trial whose worker dies on every
-    try is retried by Ray, then stored as failed with Ray's reason; a rerun runs nothing."""
-    pytest.importorskip("ray")
-    monkeypatch.setenv(FAULT_ENV, "crash@tilt:0:0")  # inherited by the Ray workers
-    out = tmp_path / "ray"
-    args = [
+def _ray_sweep(out: Path, angles: int) -> list[str]:
+    return [
         "sweep",
         "--backend",
         "ray",
@@ -174,10 +169,19 @@ def test_ray_backend_runs_resumes_and_reports(tmp_path, capsys, monkeypatch):
         "--radii",
         "1",
         "--angles",
-        "2",
+        str(angles),
         "--out",
         str(out),
     ]
+
+
+def test_ray_backend_runs_resumes_and_reports(tmp_path, capsys, monkeypatch):
+    """A local Ray instance (2 CPUs here) runs a 1 x 2 sweep; a trial whose worker dies on every
+    try is retried by Ray, then stored as failed with Ray's reason; a rerun runs nothing."""
+    pytest.importorskip("ray")
+    monkeypatch.setenv(FAULT_ENV, "crash@tilt:0:0")  # inherited by the Ray workers
+    out = tmp_path / "ray"
+    args = _ray_sweep(out, angles=2)
     assert main(args) == 0
     capsys.readouterr()
     assert main(["report", str(out), "--json"]) == 0
@@ -194,19 +198,7 @@ def test_ray_backend_runs_resumes_and_reports(tmp_path, capsys, monkeypatch):
 
 def test_ray_backend_without_ray_says_how_to_install(tmp_path, monkeypatch, capsys):
     monkeypatch.setitem(sys.modules, "ray", None)  # import ray -> ImportError
-    args = [
-        "sweep",
-        "--backend",
-        "ray",
-        "--methods",
-        "tilt",
-        "--radii",
-        "1",
-        "--angles",
-        "1",
-        "--out",
-        str(tmp_path),
-    ]
+    args = _ray_sweep(tmp_path, angles=1)
     assert main(args) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "pip install" in err[0] and "[ray]" in err[0]
