@@ -68,8 +68,6 @@ class FsmConfig:
         settle_time: Time pressing after contact before the search starts [s].
         drop_depth: o_i: {P} this far below the contact height means the peg dropped into the hole
             [m].
-        max_approach_depth: Fail if {P} goes this far below the estimated hole top without contact
-            and without a drop being possible [m].
         insert_force: Downward force during Insert [N].
         insert_margin: Fully inserted means {P} within this of the nominal hole depth [m].
         insert_timeout: Fail if Insert lasts longer than this [s].
@@ -85,7 +83,6 @@ class FsmConfig:
     press_force: float = 5.0
     settle_time: float = 0.5
     drop_depth: float = 0.0015
-    max_approach_depth: float = 0.01
     insert_force: float = 10.0
     insert_margin: float = 0.002
     insert_timeout: float = 5.0
@@ -98,7 +95,7 @@ class FsmConfig:
     def __post_init__(self) -> None:
         for name in ("approach_speed", "contact_force", "press_force", "drop_depth", "insert_force"):
             check_positive(name, getattr(self, name))
-        for name in ("settle_time", "max_approach_depth", "insert_margin", "insert_timeout", "reset_time"):
+        for name in ("settle_time", "insert_margin", "insert_timeout", "reset_time"):
             if check_finite(name, getattr(self, name)) < 0.0:
                 raise InvalidParameterError(name, getattr(self, name), "a finite number >= 0")
         if not isinstance(self.retries, int) or self.retries < 0:
@@ -153,7 +150,7 @@ class InsertionFsm:
     @property
     def state(self) -> str:
         """The current state's name."""
-        return self._state.value if isinstance(self._state, State) else str(self._state)
+        return self._state.value
 
     @property
     def done(self) -> bool:
@@ -222,9 +219,6 @@ class InsertionFsm:
                 self._z_contact = float(self.p_hole_estimate[2])
                 self.search_start = time
                 return self._begin_insert(time, kin)
-            elif z < self.p_hole_estimate[2] - c.max_approach_depth:
-                self.fail("no contact in Approach", time)
-                return self._hold(kin)
             else:
                 t = time - self._t_enter
                 z_d = self.position_start[2] - c.approach_speed * t
