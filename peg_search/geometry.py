@@ -18,7 +18,7 @@ import numpy as np
 
 from peg_search.config import SceneConfig
 
-__all__ = ["Box", "peg_inertia", "peg_vertices", "plate_boxes"]
+__all__ = ["Box", "peg_inertia", "peg_vertices", "plate_boxes", "plate_visual_mesh"]
 
 #: Half-size of the square plate around the hole [m].
 PLATE_HALF_SIDE = 0.12
@@ -121,3 +121,52 @@ def plate_boxes(config: SceneConfig) -> list[Box]:
 
 def _round(values: tuple[float, ...]) -> tuple[float, ...]:
     return tuple(round(v, 9) + 0.0 for v in values)
+
+
+def plate_visual_mesh(config: SceneConfig, n: int = 64) -> tuple[np.ndarray, np.ndarray]:
+    """A render-only mesh of the plate with its round hole, in {H}: vertices [m] and triangles.
+
+    The collision boxes overlap and leave the square's corners open; they are hidden (group 3)
+    and this watertight, non-convex mesh (rendered as is, never collided) is what one sees. Its
+    hole is the circle of the hole radius, inside the boxes' polygon, so it never hides the peg.
+
+    Args:
+        config: The geometry.
+        n: Points on the hole's circle (a multiple of 8 puts points on the square's corners).
+
+    Returns:
+        (vertices of shape (k, 3), faces of shape (m, 3), counter-clockwise seen from outside).
+    """
+    radius, depth, half = config.hole_radius, config.hole_depth, PLATE_HALF_SIDE
+    bottom = -depth - BOTTOM_THICKNESS
+    angles = 2.0 * math.pi * np.arange(n) / n
+    cos, sin = np.cos(angles), np.sin(angles)
+    reach = half / np.maximum(np.abs(cos), np.abs(sin))  # where each ray leaves the square
+    rings = [
+        np.column_stack([radius * cos, radius * sin, np.zeros(n)]),  # 0: hole edge, top
+        np.column_stack([reach * cos, reach * sin, np.zeros(n)]),  # 1: plate edge, top
+        np.column_stack([radius * cos, radius * sin, np.full(n, -depth)]),  # 2: hole edge, bottom
+        np.column_stack([reach * cos, reach * sin, np.full(n, bottom)]),  # 3: plate edge, bottom
+    ]
+    vertices = np.vstack([*rings, [[0.0, 0.0, -depth], [0.0, 0.0, bottom]]])
+    hole_centre, plate_centre = 4 * n, 4 * n + 1
+    faces: list[tuple[int, int, int]] = []
+
+    def add(a: int, b: int, c: int, outward: np.ndarray) -> None:
+        normal = np.cross(vertices[b] - vertices[a], vertices[c] - vertices[a])
+        faces.append((a, b, c) if normal @ outward >= 0.0 else (a, c, b))
+
+    up, down = np.array([0.0, 0.0, 1.0]), np.array([0.0, 0.0, -1.0])
+    for i in range(n):
+        j = (i + 1) % n
+        radial = np.array([cos[i] + cos[j], sin[i] + sin[j], 0.0])
+        edge, plate, floor, base = (k * n for k in range(4))
+        add(edge + i, plate + i, plate + j, up)  # top
+        add(edge + i, plate + j, edge + j, up)
+        add(edge + i, edge + j, floor + j, -radial)  # hole wall, facing the axis
+        add(edge + i, floor + j, floor + i, -radial)
+        add(hole_centre, floor + i, floor + j, up)  # hole bottom
+        add(plate + i, plate + j, base + j, radial)  # outer side
+        add(plate + i, base + j, base + i, radial)
+        add(plate_centre, base + i, base + j, down)  # underside
+    return np.round(vertices, 9), np.array(faces, dtype=int)

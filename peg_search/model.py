@@ -26,7 +26,7 @@ import pinocchio as pin
 from peg_search.config import SceneConfig
 from peg_search.errors import ModelError
 from peg_search.frames import ARM_JOINTS, PEG_TIP_FRAME
-from peg_search.geometry import peg_inertia, peg_vertices, plate_boxes
+from peg_search.geometry import peg_inertia, peg_vertices, plate_boxes, plate_visual_mesh
 
 __all__ = ["DEFAULT_SCENE", "MODELS_DIR", "Scene", "load_scene"]
 
@@ -38,6 +38,8 @@ DEFAULT_SCENE = MODELS_DIR / "scene.xml"
 #: Contact parameters shared by the peg and the plate (DESIGN.md section 3).
 CONTACT_ATTRIBUTES = 'condim="3" solref="0.002 1" solimp="0.95 0.99 0.0005 0.5 2"'
 SOLREF = (0.002, 1.0)
+#: Geom group of the plate's collision boxes: hidden in renders (the visual mesh is shown instead).
+COLLISION_GROUP = 3
 SOLIMP = (0.95, 0.99, 0.0005, 0.5, 2.0)
 
 
@@ -93,6 +95,16 @@ def _apply_config(spec: mujoco.MjSpec, config: SceneConfig) -> None:
     hole.pos = config.hole_position
     for geom in list(hole.geoms):
         spec.delete(geom)
+    plate_mesh = spec.mesh("plate_visual")
+    if plate_mesh is None:
+        raise ModelError("the scene must define mesh 'plate_visual'")
+    vertices, faces = plate_visual_mesh(config)
+    plate_mesh.uservert = vertices.ravel()
+    plate_mesh.userface = faces.ravel()
+    hole.add_geom(
+        name="plate_visual", type=mujoco.mjtGeom.mjGEOM_MESH, meshname="plate_visual", contype=0, conaffinity=0,
+        group=1, material="plate", density=0.0,
+    )  # fmt: skip
     for box in plate_boxes(config):
         hole.add_geom(
             name=box.name,
@@ -105,6 +117,7 @@ def _apply_config(spec: mujoco.MjSpec, config: SceneConfig) -> None:
             solref=SOLREF,
             solimp=SOLIMP,
             material="plate",
+            group=COLLISION_GROUP,
         )
     for name in ARM_JOINTS:
         joint = spec.joint(name)
@@ -160,9 +173,13 @@ def generated_blocks(config: SceneConfig) -> dict[str, list[str]]:
     """The generated XML lines of the model files for ``config``, by block name."""
     com, inertia = peg_inertia(config)
     friction = f'friction="{config.friction:g} 0.005 0.0001"'
+    vertices, faces = plate_visual_mesh(config)
     plate = [
+        '<geom name="plate_visual" type="mesh" mesh="plate_visual" contype="0" conaffinity="0" group="1" '
+        'material="plate" density="0"/>'
+    ] + [
         f'<geom name="{b.name}" type="box" pos="{_fmt(b.pos)}" quat="{_fmt(b.quat)}" '
-        f'size="{_fmt(b.size)}" {friction} {CONTACT_ATTRIBUTES} material="plate"/>'
+        f'size="{_fmt(b.size)}" {friction} {CONTACT_ATTRIBUTES} material="plate" group="{COLLISION_GROUP}"/>'
         for b in plate_boxes(config)
     ]
     return {
@@ -174,6 +191,10 @@ def generated_blocks(config: SceneConfig) -> dict[str, list[str]]:
             f'<site name="{PEG_TIP_FRAME}" pos="0 0 {config.peg_length:g}" size="0.002" rgba="1 0 0 1"/>',
         ],
         "plate": plate,
+        "plate_mesh": [
+            f'<mesh name="plate_visual" inertia="shell" vertex="{_fmt(vertices)}" '
+            f'face="{" ".join(str(int(i)) for i in faces.ravel())}"/>'
+        ],
     }
 
 

@@ -107,3 +107,23 @@ def test_model_without_the_peg(tmp_path):
     other.write_text("<mujoco><worldbody><body name='x'/></worldbody></mujoco>")
     with pytest.raises(ModelError, match="peg"):
         load_scene(path=other)
+
+
+def test_plate_visual_mesh_is_closed_outward_and_never_collides(scene):
+    from peg_search.geometry import BOTTOM_THICKNESS, PLATE_HALF_SIDE, plate_visual_mesh
+
+    config = SceneConfig()
+    v, f = plate_visual_mesh(config)
+    a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
+    volume = np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0  # > 0 when every face points out
+    n = 64  # the hole is a 64-gon inscribed in the hole circle
+    hole = 0.5 * n * config.hole_radius**2 * math.sin(2 * math.pi / n) * config.hole_depth
+    expected = (2 * PLATE_HALF_SIDE) ** 2 * (config.hole_depth + BOTTOM_THICKNESS) - hole
+    assert volume == pytest.approx(expected, rel=1e-9)
+    edges = np.sort(np.vstack([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
+    _, counts = np.unique(edges, axis=0, return_counts=True)
+    assert np.all(counts == 2)  # watertight
+    m = scene.mj_model
+    visual = m.geom("plate_visual")
+    assert visual.contype[0] == 0 and visual.conaffinity[0] == 0 and visual.group[0] == 1
+    assert all(m.geom(i).group[0] == 3 for i in range(m.ngeom) if m.geom(i).name.startswith("ring_"))
