@@ -129,9 +129,9 @@ def grid(config: SweepConfig) -> Iterator[SweepTask]:
                 yield SweepTask(method, i_r, i_theta, trial)
 
 
-def log_folder(directory: Path, task: SweepTask) -> Path:
+def log_folder(directory: Path, method: str, i_r: int, i_theta: int) -> Path:
     """Where a trial's log goes."""
-    return directory / "logs" / task.method / f"r{task.i_r:02d}_t{task.i_theta:02d}"
+    return directory / "logs" / method / f"r{i_r:02d}_t{i_theta:02d}"
 
 
 _RIGS: dict[tuple[SceneConfig, SensorNoise], Rig] = {}
@@ -196,7 +196,7 @@ def store_row(
     """In the main process: write the files a worker returned, then store the row, then report it."""
     files = row.pop("_files", None)
     if files is not None:
-        folder = log_folder(directory, SweepTask(row["method"], row["i_r"], row["i_theta"], None))  # type: ignore[arg-type]
+        folder = log_folder(directory, row["method"], row["i_r"], row["i_theta"])
         row["log_dir"] = str(write_files(files, folder))
     store.add(row)
     if on_result is not None:
@@ -284,7 +284,9 @@ def _run_pool(
             if broken[0]:
                 return
             for task in queue:
-                log_dir = str(log_folder(directory, task)) if config.logs else None
+                log_dir = (
+                    str(log_folder(directory, task.method, task.i_r, task.i_theta)) if config.logs else None
+                )
                 try:
                     running[pool.submit(_run_task, task, log_dir, params_hash)] = task
                 except BrokenProcessPool:
