@@ -20,7 +20,7 @@ from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
-from multiprocessing import get_context
+from multiprocessing import get_all_start_methods, get_context
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -274,7 +274,9 @@ def _run_pool(
 ) -> list[SweepTask]:
     """Run tasks in one process pool; returns those to retry after the pool broke."""
     retry: list[SweepTask] = []
-    context = get_context("spawn")
+    # fork where the platform has it: workers then need no importable __main__ (a script without a
+    # main guard, a notebook, stdin) and start without re-importing the package.
+    context = get_context("fork" if "fork" in get_all_start_methods() else "spawn")
     with ProcessPoolExecutor(max_workers=min(config.workers, len(tasks)), mp_context=context) as pool:
         queue = iter(tasks)
         running: dict[Future[dict[str, Any]], SweepTask] = {}
