@@ -101,7 +101,7 @@ def run_benchmark(steps: int = 2000, repeats: int = 3, scene: SceneConfig | None
     }
 
 
-def run_throughput(trials: int = 4, worker_counts: tuple[int, ...] = (1, 2)) -> dict[str, float]:
+def run_throughput(trials: int = 8, worker_counts: tuple[int, ...] = (1, 2)) -> dict[str, float]:
     """Sweep throughput in trials per minute, for tilt and spiral, for each worker count.
 
     Each measurement is a real :func:`~peg_search.sweep.run_sweep` (process start-up, store and logs
