@@ -23,6 +23,15 @@ console = Console()
 
 
 # Options that several commands share.
+GeometryOption = Annotated[
+    str, typer.Option(help="Tilt: chord geometry, exact (two radii) or equal (paper).")
+]
+SpiralPitch = Annotated[float, typer.Option(help="Spiral: gap between turns [mm].")]
+SpiralSpeed = Annotated[
+    float, typer.Option(help="Spiral: angular speed [rad/s] (mode angular) or path speed [mm/s] (linear).")
+]
+SpiralMode = Annotated[str, typer.Option(help="Spiral: constant 'angular' or 'linear' speed.")]
+LissajousSpeed = Annotated[float, typer.Option(help="Lissajous: mean path speed [mm/s].")]
 QNoise = Annotated[float, typer.Option("--q-noise", help="Sensor noise: std of each joint position [rad].")]
 DqNoise = Annotated[
     float, typer.Option("--dq-noise", help="Sensor noise: std of each joint velocity [rad/s].")
@@ -46,19 +55,12 @@ def trial(
     clearance: Annotated[float, typer.Option(help="Diametral clearance of the hole [mm].")] = 1.0,
     peg_radius: Annotated[float, typer.Option("--peg-radius", help="Peg radius [mm].")] = 10.0,
     time_limit: Annotated[float, typer.Option("--time-limit", help="Time limit of the trial [s].")] = 150.0,
-    geometry: Annotated[
-        str, typer.Option(help="Chord geometry: exact (two radii) or equal (paper).")
-    ] = "exact",
+    geometry: GeometryOption = "exact",
     retries: Annotated[int, typer.Option(help="Resets allowed after a failure (paper: 0).")] = 0,
-    spiral_pitch: Annotated[float, typer.Option(help="Spiral: gap between turns [mm].")] = 0.8,
-    spiral_speed: Annotated[
-        float,
-        typer.Option(help="Spiral: angular speed [rad/s] (mode angular) or path speed [mm/s] (linear)."),
-    ] = 0.8,
-    spiral_mode: Annotated[
-        str, typer.Option(help="Spiral: constant 'angular' or 'linear' speed.")
-    ] = "angular",
-    lissajous_speed: Annotated[float, typer.Option(help="Lissajous: mean path speed [mm/s].")] = 20.0,
+    spiral_pitch: SpiralPitch = 0.8,
+    spiral_speed: SpiralSpeed = 0.8,
+    spiral_mode: SpiralMode = "angular",
+    lissajous_speed: LissajousSpeed = 20.0,
     q_noise: QNoise = 0.0,
     dq_noise: DqNoise = 0.0,
     tau_noise: TauNoise = 0.0,
@@ -154,6 +156,11 @@ def sweep(
     clearance: Annotated[float, typer.Option(help="Diametral clearance of the hole [mm].")] = 1.0,
     out: Annotated[Path, typer.Option(help="Folder of the results store and logs.")] = Path("runs/sweep"),
     logs: Annotated[bool, typer.Option("--logs/--no-logs", help="Write each trial's log.")] = True,
+    geometry: GeometryOption = "exact",
+    spiral_pitch: SpiralPitch = 0.8,
+    spiral_speed: SpiralSpeed = 0.8,
+    spiral_mode: SpiralMode = "angular",
+    lissajous_speed: LissajousSpeed = 20.0,
     q_noise: QNoise = 0.0,
     dq_noise: DqNoise = 0.0,
     tau_noise: TauNoise = 0.0,
@@ -173,7 +180,8 @@ def sweep(
     config = sweep_config(
         methods=methods, radii=radii, angles=angles, dr_min_mm=dr_min, dr_max_mm=dr_max, workers=workers,
         time_limit_s=time_limit, clearance_mm=clearance, logs=logs, q_noise=q_noise, dq_noise=dq_noise,
-        tau_noise=tau_noise,
+        tau_noise=tau_noise, geometry=geometry, spiral_pitch_mm=spiral_pitch, spiral_speed=spiral_speed,
+        spiral_mode=spiral_mode, lissajous_speed_mm_s=lissajous_speed,
     )  # fmt: skip
     with SweepProgress(console) as progress:
         try:

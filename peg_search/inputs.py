@@ -20,7 +20,7 @@ from peg_search.strategies.tilt import TiltConfig
 from peg_search.sweep import SweepConfig
 from peg_search.trial import TrialConfig
 
-__all__ = ["finite", "sensor_noise", "sweep_config", "trial_config"]
+__all__ = ["finite", "sensor_noise", "strategy_config", "sweep_config", "trial_config"]
 
 
 def finite(flag: str, value: float, low: float | None = None, high: float | None = None, *, unit: str = "",
@@ -93,31 +93,12 @@ def trial_config(
     dr = finite("--dr", dr_mm, 0.0, overlap, unit="mm (peg and hole must overlap)", high_open=True)
     theta = finite("--theta", theta_deg, -360.0, 360.0, unit="deg")
     time_limit = finite("--time-limit", time_limit_s, 0.0, unit="s", low_open=True)
-    if geometry not in ("exact", "equal"):
-        raise UnknownNameError("--geometry", geometry, ("exact", "equal"))
     if retries < 0:
         raise InvalidParameterError("--retries", retries, "an integer >= 0")
     scene = SceneConfig(peg_radius=peg_radius * 1e-3, clearance=clearance * 1e-3)
-    strategy: object
-    if method == "tilt":
-        strategy = TiltConfig(geometry=geometry)  # type: ignore[arg-type]
-    elif method == "spiral":
-        pitch = finite(
-            "--spiral-pitch", spiral_pitch_mm, 0.0, clearance, unit="mm (below the clearance)",
-            low_open=True, high_open=True,
-        )  # fmt: skip
-        if spiral_mode not in ("angular", "linear"):
-            raise UnknownNameError("--spiral-mode", spiral_mode, ("angular", "linear"))
-        unit = "rad/s" if spiral_mode == "angular" else "mm/s"
-        speed = finite("--spiral-speed", spiral_speed, 0.0, unit=unit, low_open=True)
-        strategy = SpiralConfig(
-            pitch=pitch * 1e-3,
-            speed=speed if spiral_mode == "angular" else speed * 1e-3,
-            mode=spiral_mode,  # type: ignore[arg-type]
-        )
-    else:
-        speed = finite("--lissajous-speed", lissajous_speed_mm_s, 0.0, unit="mm/s", low_open=True)
-        strategy = LissajousConfig(speed=speed * 1e-3)
+    strategy = strategy_config(
+        method, clearance, geometry, spiral_pitch_mm, spiral_speed, spiral_mode, lissajous_speed_mm_s
+    )
     return TrialConfig(
         noise=sensor_noise(q_noise, dq_noise, tau_noise),
         method=method,
@@ -129,6 +110,38 @@ def trial_config(
         time_limit=time_limit,
         seed=seed,
     )
+
+
+def strategy_config(
+    method: str,
+    clearance_mm: float,
+    geometry: str = "exact",
+    spiral_pitch_mm: float = 0.8,
+    spiral_speed: float = 0.8,
+    spiral_mode: str = "angular",
+    lissajous_speed_mm_s: float = 20.0,
+) -> TiltConfig | SpiralConfig | LissajousConfig:
+    """The config of ``method`` from its flags (``--geometry``, ``--spiral-*``, ``--lissajous-speed``)."""
+    if method == "tilt":
+        if geometry not in ("exact", "equal"):
+            raise UnknownNameError("--geometry", geometry, ("exact", "equal"))
+        return TiltConfig(geometry=geometry)  # type: ignore[arg-type]
+    if method == "spiral":
+        pitch = finite(
+            "--spiral-pitch", spiral_pitch_mm, 0.0, clearance_mm, unit="mm (below the clearance)",
+            low_open=True, high_open=True,
+        )  # fmt: skip
+        if spiral_mode not in ("angular", "linear"):
+            raise UnknownNameError("--spiral-mode", spiral_mode, ("angular", "linear"))
+        unit = "rad/s" if spiral_mode == "angular" else "mm/s"
+        speed = finite("--spiral-speed", spiral_speed, 0.0, unit=unit, low_open=True)
+        return SpiralConfig(
+            pitch=pitch * 1e-3,
+            speed=speed if spiral_mode == "angular" else speed * 1e-3,
+            mode=spiral_mode,  # type: ignore[arg-type]
+        )
+    speed = finite("--lissajous-speed", lissajous_speed_mm_s, 0.0, unit="mm/s", low_open=True)
+    return LissajousConfig(speed=speed * 1e-3)
 
 
 def sensor_noise(q_noise: float, dq_noise: float, tau_noise: float) -> SensorNoise:
@@ -154,6 +167,11 @@ def sweep_config(
     q_noise: float = 0.0,
     dq_noise: float = 0.0,
     tau_noise: float = 0.0,
+    geometry: str = "exact",
+    spiral_pitch_mm: float = 0.8,
+    spiral_speed: float = 0.8,
+    spiral_mode: str = "angular",
+    lissajous_speed_mm_s: float = 20.0,
 ) -> SweepConfig:
     """A :class:`SweepConfig` from the ``peg-search sweep`` flags.
 
@@ -185,4 +203,8 @@ def sweep_config(
         methods=names, radii=radii, angles=angles, dr_min=dr_min * 1e-3, dr_max=dr_max * 1e-3, scene=scene,
         time_limit=time_limit, workers=workers or (os.cpu_count() or 1), logs=logs,
         noise=sensor_noise(q_noise, dq_noise, tau_noise),
+        strategies={
+            m: strategy_config(m, clearance, geometry, spiral_pitch_mm, spiral_speed, spiral_mode, lissajous_speed_mm_s)
+            for m in names
+        },
     )  # fmt: skip

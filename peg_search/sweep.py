@@ -57,6 +57,8 @@ class SweepConfig:
         fsm: FSM parameters.
         time_limit: Time limit of each trial [s].
         noise: Sensor noise of every trial.
+        strategies: Each method's strategy config (its own dataclass); a method not named here runs
+            with its defaults.
         seed: Seed of each trial [-].
         workers: Worker processes [-].
         logs: Whether each trial's log is written beside the store.
@@ -71,6 +73,7 @@ class SweepConfig:
     fsm: FsmConfig = field(default_factory=FsmConfig)
     time_limit: float = 150.0
     noise: SensorNoise = field(default_factory=SensorNoise)
+    strategies: dict[str, Any] = field(default_factory=dict)
     seed: int = 0
     workers: int = field(default_factory=lambda: os.cpu_count() or 1)
     logs: bool = True
@@ -99,6 +102,10 @@ class SweepConfig:
         d = dataclasses.asdict(self)
         for key in ("methods", "workers", "logs"):
             d.pop(key)
+        d["strategies"] = {
+            m: dataclasses.asdict(c) if dataclasses.is_dataclass(c) and not isinstance(c, type) else c
+            for m, c in sorted(self.strategies.items())
+        }
         return d
 
     def experiment_hash(self) -> str:
@@ -125,6 +132,7 @@ def grid(config: SweepConfig) -> Iterator[SweepTask]:
                 trial = TrialConfig(
                     method=method, dr=float(dr), theta=float(theta), scene=config.scene, fsm=config.fsm,
                     time_limit=config.time_limit, seed=config.seed, noise=config.noise,
+                    strategy=config.strategies.get(method),
                 )  # fmt: skip
                 yield SweepTask(method, i_r, i_theta, trial)
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import signal
 import sqlite3
@@ -202,3 +203,29 @@ def test_ray_backend_without_ray_says_how_to_install(tmp_path, monkeypatch, caps
     assert main(args) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "pip install" in err[0] and "[ray]" in err[0]
+
+
+def test_strategy_options_reach_the_sweeps_trials_and_its_parameters(tmp_path, capsys):
+    out = tmp_path / "equal"
+    base = [
+        "sweep",
+        "--methods",
+        "tilt,spiral",
+        "--radii",
+        "1",
+        "--angles",
+        "1",
+        "--out",
+        str(out),
+        "--no-logs",
+    ]
+    assert main([*base, "--geometry", "equal", "--spiral-pitch", "0.6", "--time-limit", "20"]) == 0
+    params = ResultsStore(out, create=False).params()
+    assert params["strategies"]["tilt"]["geometry"] == "equal"
+    assert params["strategies"]["spiral"]["pitch"] == pytest.approx(0.0006)
+    tilt = next(r for r in ResultsStore(out, create=False).rows() if r["method"] == "tilt")
+    estimate = math.hypot(tilt["e_estimate_x_mm"], tilt["e_estimate_y_mm"])
+    assert estimate < tilt["dr_mm"] - 0.8  # the paper's equal-radius formula falls short at 6.67 mm
+    capsys.readouterr()
+    assert main([*base, "--geometry", "exact", "--spiral-pitch", "0.6", "--time-limit", "20"]) == 2
+    assert "strategies" in capsys.readouterr().err
