@@ -72,14 +72,14 @@ def trial(
 ) -> None:
     """Run one insertion experiment, print its summary and save its log."""
     from peg_search.console import print_trial
-    from peg_search.inputs import trial_config
+    from peg_search.inputs import MethodFlags, trial_config
     from peg_search.trial import run_trial, save_trial
 
     config = trial_config(
         method=method, dr_mm=dr, theta_deg=theta, clearance_mm=clearance, peg_radius_mm=peg_radius,
-        time_limit_s=time_limit, seed=seed, geometry=geometry, retries=retries, spiral_pitch_mm=spiral_pitch,
-        spiral_speed=spiral_speed, spiral_mode=spiral_mode, lissajous_speed_mm_s=lissajous_speed,
-        q_noise=q_noise, dq_noise=dq_noise, tau_noise=tau_noise,
+        time_limit_s=time_limit, seed=seed, retries=retries,
+        flags=MethodFlags(geometry, spiral_pitch, spiral_speed, spiral_mode, lissajous_speed, q_noise, dq_noise,
+                          tau_noise),
     )  # fmt: skip
     if config.aligned and not as_json:
         console.print(
@@ -173,15 +173,15 @@ def sweep(
 ) -> None:
     """Run (or resume) the paper's displacement sweep for each method, then print Table I."""
     from peg_search.console import SweepProgress, print_table_i
-    from peg_search.inputs import sweep_config
+    from peg_search.inputs import MethodFlags, sweep_config
     from peg_search.report import markdown, write_table_i
     from peg_search.sweep import run_sweep
 
     config = sweep_config(
         methods=methods, radii=radii, angles=angles, dr_min_mm=dr_min, dr_max_mm=dr_max, workers=workers,
-        time_limit_s=time_limit, clearance_mm=clearance, logs=logs, q_noise=q_noise, dq_noise=dq_noise,
-        tau_noise=tau_noise, geometry=geometry, spiral_pitch_mm=spiral_pitch, spiral_speed=spiral_speed,
-        spiral_mode=spiral_mode, lissajous_speed_mm_s=lissajous_speed,
+        time_limit_s=time_limit, clearance_mm=clearance, logs=logs,
+        flags=MethodFlags(geometry, spiral_pitch, spiral_speed, spiral_mode, lissajous_speed, q_noise, dq_noise,
+                          tau_noise),
     )  # fmt: skip
     with SweepProgress(console) as progress:
         try:

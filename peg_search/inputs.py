@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import os
+from typing import NamedTuple
 
 from peg_search.config import SceneConfig
 from peg_search.errors import InvalidParameterError, UnknownNameError
@@ -20,7 +21,7 @@ from peg_search.strategies.tilt import TiltConfig
 from peg_search.sweep import SweepConfig
 from peg_search.trial import TrialConfig
 
-__all__ = ["finite", "sensor_noise", "strategy_config", "sweep_config", "trial_config"]
+__all__ = ["MethodFlags", "finite", "sensor_noise", "strategy_config", "sweep_config", "trial_config"]
 
 
 def finite(flag: str, value: float, low: float | None = None, high: float | None = None, *, unit: str = "",
@@ -69,15 +70,8 @@ def trial_config(
     peg_radius_mm: float = 10.0,
     time_limit_s: float = 150.0,
     seed: int = 0,
-    geometry: str = "exact",
     retries: int = 0,
-    spiral_pitch_mm: float = 0.8,
-    spiral_speed: float = 0.8,
-    spiral_mode: str = "angular",
-    lissajous_speed_mm_s: float = 20.0,
-    q_noise: float = 0.0,
-    dq_noise: float = 0.0,
-    tau_noise: float = 0.0,
+    flags: MethodFlags | None = None,
 ) -> TrialConfig:
     """A :class:`TrialConfig` from the ``peg-search trial`` flags.
 
@@ -96,32 +90,49 @@ def trial_config(
     if retries < 0:
         raise InvalidParameterError("--retries", retries, "an integer >= 0")
     scene = SceneConfig(peg_radius=peg_radius * 1e-3, clearance=clearance * 1e-3)
-    strategy = strategy_config(
-        method, clearance, geometry, spiral_pitch_mm, spiral_speed, spiral_mode, lissajous_speed_mm_s
-    )
+    flags = flags or MethodFlags()
     return TrialConfig(
-        noise=sensor_noise(q_noise, dq_noise, tau_noise),
+        noise=sensor_noise(flags),
         method=method,
         dr=dr * 1e-3,
         theta=math.radians(theta),
         scene=scene,
         fsm=FsmConfig(retries=retries),
-        strategy=strategy,
+        strategy=strategy_config(method, clearance, flags),
         time_limit=time_limit,
         seed=seed,
     )
 
 
+class MethodFlags(NamedTuple):
+    """The flags ``trial`` and ``sweep`` share: each strategy's options and the sensor noise.
+
+    Attributes:
+        geometry: ``--geometry``, the tilt's chord geometry (``exact`` or ``equal``).
+        spiral_pitch_mm: ``--spiral-pitch`` [mm].
+        spiral_speed: ``--spiral-speed`` [rad/s] (angular mode) or [mm/s] (linear mode).
+        spiral_mode: ``--spiral-mode`` (``angular`` or ``linear``).
+        lissajous_speed_mm_s: ``--lissajous-speed`` [mm/s].
+        q_noise: ``--q-noise`` [rad].
+        dq_noise: ``--dq-noise`` [rad/s].
+        tau_noise: ``--tau-noise`` [N m].
+    """
+
+    geometry: str = "exact"
+    spiral_pitch_mm: float = 0.8
+    spiral_speed: float = 0.8
+    spiral_mode: str = "angular"
+    lissajous_speed_mm_s: float = 20.0
+    q_noise: float = 0.0
+    dq_noise: float = 0.0
+    tau_noise: float = 0.0
+
+
 def strategy_config(
-    method: str,
-    clearance_mm: float,
-    geometry: str = "exact",
-    spiral_pitch_mm: float = 0.8,
-    spiral_speed: float = 0.8,
-    spiral_mode: str = "angular",
-    lissajous_speed_mm_s: float = 20.0,
+    method: str, clearance_mm: float, flags: MethodFlags
 ) -> TiltConfig | SpiralConfig | LissajousConfig:
     """The config of ``method`` from its flags (``--geometry``, ``--spiral-*``, ``--lissajous-speed``)."""
+    geometry, spiral_pitch_mm, spiral_speed, spiral_mode, lissajous_speed_mm_s = flags[:5]
     if method == "tilt":
         if geometry not in ("exact", "equal"):
             raise UnknownNameError("--geometry", geometry, ("exact", "equal"))
@@ -144,12 +155,12 @@ def strategy_config(
     return LissajousConfig(speed=speed * 1e-3)
 
 
-def sensor_noise(q_noise: float, dq_noise: float, tau_noise: float) -> SensorNoise:
+def sensor_noise(flags: MethodFlags) -> SensorNoise:
     """A :class:`SensorNoise` from the ``--q-noise``, ``--dq-noise`` and ``--tau-noise`` flags."""
     return SensorNoise(
-        q_std=finite("--q-noise", q_noise, 0.0, unit="rad"),
-        dq_std=finite("--dq-noise", dq_noise, 0.0, unit="rad/s"),
-        tau_ext_std=finite("--tau-noise", tau_noise, 0.0, unit="N m"),
+        q_std=finite("--q-noise", flags.q_noise, 0.0, unit="rad"),
+        dq_std=finite("--dq-noise", flags.dq_noise, 0.0, unit="rad/s"),
+        tau_ext_std=finite("--tau-noise", flags.tau_noise, 0.0, unit="N m"),
     )
 
 
@@ -164,14 +175,7 @@ def sweep_config(
     time_limit_s: float = 150.0,
     clearance_mm: float = 1.0,
     logs: bool = True,
-    q_noise: float = 0.0,
-    dq_noise: float = 0.0,
-    tau_noise: float = 0.0,
-    geometry: str = "exact",
-    spiral_pitch_mm: float = 0.8,
-    spiral_speed: float = 0.8,
-    spiral_mode: str = "angular",
-    lissajous_speed_mm_s: float = 20.0,
+    flags: MethodFlags | None = None,
 ) -> SweepConfig:
     """A :class:`SweepConfig` from the ``peg-search sweep`` flags.
 
@@ -199,12 +203,9 @@ def sweep_config(
     dr_max = finite("--dr-max", dr_max_mm, dr_min, overlap, unit="mm (>= --dr-min, peg and hole overlap)",
                     high_open=True)  # fmt: skip
     time_limit = finite("--time-limit", time_limit_s, 0.0, unit="s", low_open=True)
+    flags = flags or MethodFlags()
     return SweepConfig(
         methods=names, radii=radii, angles=angles, dr_min=dr_min * 1e-3, dr_max=dr_max * 1e-3, scene=scene,
         time_limit=time_limit, workers=workers or (os.cpu_count() or 1), logs=logs,
-        noise=sensor_noise(q_noise, dq_noise, tau_noise),
-        strategies={
-            m: strategy_config(m, clearance, geometry, spiral_pitch_mm, spiral_speed, spiral_mode, lissajous_speed_mm_s)
-            for m in names
-        },
+        noise=sensor_noise(flags), strategies={m: strategy_config(m, clearance, flags) for m in names},
     )  # fmt: skip

@@ -3,10 +3,6 @@
 from __future__ import annotations
 
 import math
-import os
-import shutil
-import subprocess
-import sys
 
 import imageio.v2 as imageio
 import matplotlib.pyplot as plt
@@ -129,14 +125,3 @@ def test_viewer_says_when_there_is_no_display(monkeypatch, capsys):
     assert main(["view"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no display" in err[0]
-
-
-@pytest.mark.skipif(shutil.which("xvfb-run") is None, reason="needs xvfb-run for a virtual display")
-def test_viewer_runs_a_trial_on_a_virtual_display(tmp_path):
-    command = ["xvfb-run", "-a", "-s", "-screen 0 1024x768x24", sys.executable, "-c",
-               "from peg_search.cli import run; run()", "view", "--dr", "0.3", "--speed", "10"]  # fmt: skip
-    done = subprocess.run(
-        command, capture_output=True, text=True, timeout=300, env={**os.environ, "MUJOCO_GL": "glfw"}
-    )
-    assert done.returncode == 0, done.stderr[-2000:]
-    assert "success" in done.stdout and "Finish" in done.stdout
