@@ -15,6 +15,7 @@ import hashlib
 import json
 import math
 import os
+import threading
 import traceback
 from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -282,9 +283,11 @@ def _run_pool(
 ) -> list[SweepTask]:
     """Run tasks in one process pool; returns those to retry after the pool broke."""
     retry: list[SweepTask] = []
-    # fork where the platform has it: workers then need no importable __main__ (a script without a
-    # main guard, a notebook, stdin) and start without re-importing the package.
-    context = get_context("fork" if "fork" in get_all_start_methods() else "spawn")
+    # fork where the platform has it and this process runs no other thread (forking a threaded
+    # process can deadlock): workers then need no importable __main__ (a script without a main
+    # guard, stdin) and start without re-importing the package. Otherwise spawn.
+    safe_to_fork = "fork" in get_all_start_methods() and threading.active_count() == 1
+    context = get_context("fork" if safe_to_fork else "spawn")
     with ProcessPoolExecutor(max_workers=min(config.workers, len(tasks)), mp_context=context) as pool:
         queue = iter(tasks)
         running: dict[Future[dict[str, Any]], SweepTask] = {}
