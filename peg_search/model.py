@@ -30,8 +30,22 @@ from peg_search.geometry import peg_inertia, peg_vertices, plate_boxes, plate_vi
 
 __all__ = ["DEFAULT_SCENE", "MODELS_DIR", "Scene", "load_scene"]
 
+
+def _models_dir() -> Path:
+    """``PEG_SEARCH_MODELS``, else the checkout's ``models/``, else the installed data files."""
+    if "PEG_SEARCH_MODELS" in os.environ:
+        return Path(os.environ["PEG_SEARCH_MODELS"])
+    checkout = Path(__file__).resolve().parent.parent / "models"
+    installed = Path(sys.prefix) / "share" / "peg-search" / "models"
+    return (
+        checkout
+        if (checkout / "scene.xml").is_file() or not (installed / "scene.xml").is_file()
+        else installed
+    )
+
+
 #: Folder of the MJCF files; ``PEG_SEARCH_MODELS`` overrides it.
-MODELS_DIR = Path(os.environ.get("PEG_SEARCH_MODELS", Path(__file__).resolve().parent.parent / "models"))
+MODELS_DIR = _models_dir()
 #: The default scene file.
 DEFAULT_SCENE = MODELS_DIR / "scene.xml"
 

@@ -127,3 +127,19 @@ def test_plate_visual_mesh_is_closed_outward_and_never_collides(scene):
     visual = m.geom("plate_visual")
     assert visual.contype[0] == 0 and visual.conaffinity[0] == 0 and visual.group[0] == 1
     assert all(m.geom(i).group[0] == 3 for i in range(m.ngeom) if m.geom(i).name.startswith("ring_"))
+
+
+def test_models_are_found_in_a_checkout_an_install_or_the_environment(tmp_path, monkeypatch):
+    import sys
+
+    from peg_search import model
+
+    assert (model._models_dir() / "scene.xml").is_file()  # the checkout
+    installed = tmp_path / "prefix" / "share" / "peg-search" / "models"
+    installed.mkdir(parents=True)
+    (installed / "scene.xml").write_text("<mujoco/>")
+    monkeypatch.setattr(model, "__file__", str(tmp_path / "site-packages" / "peg_search" / "model.py"))
+    monkeypatch.setattr(sys, "prefix", str(tmp_path / "prefix"))
+    assert model._models_dir() == installed  # a wheel install: the data files
+    monkeypatch.setenv("PEG_SEARCH_MODELS", str(tmp_path / "mine"))
+    assert model._models_dir() == tmp_path / "mine"
