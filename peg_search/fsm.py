@@ -69,6 +69,8 @@ class FsmConfig:
         drop_depth: o_i: {P} this far below the contact height means the peg dropped into the hole
             [m].
         insert_force: Downward force during Insert [N].
+        noise_margin: o_i needs the drop to exceed ``drop_depth`` plus this many standard deviations
+            of {P}'s height as seen while settling after contact (zero without sensor noise) [-].
         insert_margin: Fully inserted means {P} within this of the nominal hole depth [m].
         insert_timeout: Fail if Insert lasts longer than this [s].
         retries: Resets allowed after a failure (paper: 0) [-].
@@ -84,6 +86,7 @@ class FsmConfig:
     settle_time: float = 0.5
     drop_depth: float = 0.0015
     insert_force: float = 10.0
+    noise_margin: float = 6.0
     insert_margin: float = 0.002
     insert_timeout: float = 5.0
     retries: int = 0
@@ -165,6 +168,8 @@ class InsertionFsm:
         if state == State.APPROACH:
             self._contact_time: float | None = None
             self._z_contact = float("nan")  # height of {P} when pressed on the plate [m]
+            self._settle_heights: list[float] = []
+            self._drop_threshold = self.config.drop_depth
 
     def fail(self, reason: str, time: float) -> None:
         """Enter Fail (or Reset while retries remain) with ``reason``."""
@@ -229,8 +234,14 @@ class InsertionFsm:
                     twist_d_in_world=np.array([0.0, 0.0, -c.approach_speed, 0.0, 0.0, 0.0]),
                 )
         if time - self._contact_time < c.settle_time:
+            self._settle_heights.append(float(z))
             return self._press(self.position_start[:2], z, c.press_gains, c.press_force)
         self._z_contact = float(z)
+        # The drop threshold grows with the height noise seen while settling (none without noise).
+        heights = np.array(self._settle_heights[len(self._settle_heights) // 2 :])
+        self._drop_threshold = (
+            c.drop_depth + c.noise_margin * float(heights.std()) if len(heights) > 1 else c.drop_depth
+        )
         self.search_start = time
         self._search_t0 = time
         context = SearchContext(
@@ -258,7 +269,7 @@ class InsertionFsm:
 
     def _dropped(self, kin: PegKinematics) -> bool:
         """o_i: the peg is partly inside the hole."""
-        return kin.position_peg_in_world[2] < self._z_contact - self.config.drop_depth
+        return kin.position_peg_in_world[2] < self._z_contact - self._drop_threshold
 
     def _begin_insert(self, time: float, kin: PegKinematics) -> Command:
         self.insert_start = time

@@ -63,6 +63,8 @@ class TrialConfig:
         noise: Sensor noise.
         seed: Seed of everything random in the trial (sensor noise).
         log_every: Log one sample every this many 1 ms steps [-] (10: 100 Hz).
+        success_margin: Success (from the simulation's truth) needs {P} within this of the hole's
+            bottom [m].
         fault: Test hook: ``"nan_torque"`` makes the law return NaN torques from 1 s on, so that
             the failure path (divergence) can be tested; None in real use.
     """
@@ -77,6 +79,7 @@ class TrialConfig:
     noise: SensorNoise = field(default_factory=SensorNoise)
     seed: int = 0
     log_every: int = 10
+    success_margin: float = 0.002
     fault: str | None = None
 
     def __post_init__(self) -> None:
@@ -317,7 +320,10 @@ class TrialRunner:
         try:
             command = fsm.update(sim.observe())
             if fsm.done:
-                self._end(Outcome.SUCCESS if fsm.state == State.FINISH else Outcome.FAIL, fsm.reason)
+                if fsm.state == State.FINISH:
+                    self._end(*self._verify_insertion(fsm.reason))
+                else:
+                    self._end(Outcome.FAIL, fsm.reason)
                 return True
             self._command[:] = [command]
             state_index = STATE_NAMES.index(fsm.state)
@@ -336,10 +342,26 @@ class TrialRunner:
             return True
         return False
 
+    def _verify_insertion(self, reason: str) -> tuple[Outcome, str]:
+        """Success only if the simulation agrees: the robot's Finish is its belief, not the truth.
+
+        Fully inserted means the true end face {P} is within ``success_margin`` of the hole's
+        bottom (and so inside the hole); a Finish the truth does not bear out is a failure.
+        """
+        depth = float(self.sim.hole_position()[2] - self.sim.peg_pose()[0][2])
+        needed = self.config.scene.hole_depth - self.config.success_margin
+        if depth >= needed:
+            return Outcome.SUCCESS, reason
+        return Outcome.FAIL, (
+            f"the FSM reached Finish but the peg is only {depth * 1e3:.1f} mm deep (fully inserted: >= "
+            f"{needed * 1e3:.1f} mm)"
+        )
+
     def _end(self, outcome: Outcome, reason: str) -> None:
         self.outcome, self.reason = outcome, reason
-        if outcome in (Outcome.TIMEOUT, Outcome.DIVERGED):
-            self.fsm.timeline.append((round(self.sim.time, 6), State.FAIL.value))
+        timeline = self.fsm.timeline
+        if outcome != Outcome.SUCCESS and (not timeline or timeline[-1][1] != State.FAIL.value):
+            timeline.append((round(self.sim.time, 6), State.FAIL.value))
 
     def result(self) -> TrialResult:
         """The result so far (call after :attr:`done`)."""

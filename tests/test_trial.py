@@ -79,3 +79,16 @@ def test_a_noisy_trial_is_reproducible_by_its_seed():
     assert a.metrics == b.metrics and a.metrics.success
     np.testing.assert_array_equal(a.log.tau_ext, b.log.tau_ext)
     assert not np.array_equal(a.log.tau_ext, c.log.tau_ext)
+
+
+def test_success_is_what_the_simulation_says_not_what_the_fsm_believes():
+    """An FSM told that 5 mm deep is "fully inserted" reaches Finish; the truth makes it a failure."""
+    from peg_search.fsm import FsmConfig
+
+    gullible = FsmConfig(insert_margin=0.025)
+    result = run_trial(TrialConfig(dr=0.0003, theta=0.0, fsm=gullible))
+    assert result.outcome == "fail" and not result.metrics.success
+    assert "reached Finish but the peg is only" in result.reason
+    assert [s for _, s in result.log.timeline][-2:] == ["Finish", "Fail"]
+    honest = run_trial(TrialConfig(dr=0.0003, theta=0.0))
+    assert honest.outcome == "success"
