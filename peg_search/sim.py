@@ -213,9 +213,16 @@ class Simulator:
 
     # --- ground truth, for logging, metrics and tests only ------------------------------------
 
-    def peg_pose(self) -> tuple[np.ndarray, np.ndarray]:
-        """True pose of {P}: (position in {W} [m], rotation {P} to {W})."""
+    def peg_pose(self, fresh: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """True pose of {P}: (position in {W} [m], rotation {P} to {W}).
+
+        Args:
+            fresh: Recompute the kinematics of the current state first (``mj_kinematics``); without
+                it the pose is the one the last step started from (one step old, as logged).
+        """
         d = self._data
+        if fresh:
+            mujoco.mj_kinematics(self.model, d)
         return d.site_xpos[self._peg_site].copy(), d.site_xmat[self._peg_site].reshape(3, 3).copy()
 
     def hole_position(self) -> np.ndarray:

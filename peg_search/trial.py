@@ -64,7 +64,8 @@ class TrialConfig:
         seed: Seed of everything random in the trial (sensor noise).
         log_every: Log one sample every this many 1 ms steps [-] (10: 100 Hz).
         success_margin: Success (from the simulation's truth) needs {P} within this of the hole's
-            bottom [m].
+            bottom [m]; a little more lenient than the FSM's own 2 mm, so that it catches a wrong
+            Finish without second-guessing a right one by micrometres.
         fault: Test hook: ``"nan_torque"`` makes the law return NaN torques from 1 s on, so that
             the failure path (divergence) can be tested; None in real use.
     """
@@ -79,7 +80,7 @@ class TrialConfig:
     noise: SensorNoise = field(default_factory=SensorNoise)
     seed: int = 0
     log_every: int = 10
-    success_margin: float = 0.002
+    success_margin: float = 0.003
     fault: str | None = None
 
     def __post_init__(self) -> None:
@@ -348,7 +349,7 @@ class TrialRunner:
         Fully inserted means the true end face {P} is within ``success_margin`` of the hole's
         bottom (and so inside the hole); a Finish the truth does not bear out is a failure.
         """
-        depth = float(self.sim.hole_position()[2] - self.sim.peg_pose()[0][2])
+        depth = float(self.sim.hole_position()[2] - self.sim.peg_pose(fresh=True)[0][2])
         needed = self.config.scene.hole_depth - self.config.success_margin
         if depth >= needed:
             return Outcome.SUCCESS, reason
