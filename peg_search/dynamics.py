@@ -82,29 +82,19 @@ class Dynamics:
     def peg_kinematics(self, q: np.ndarray, dq: np.ndarray) -> PegKinematics:
         """{P}'s pose, twist and Jacobian, and C dq + g, at (q, dq).
 
-        Runs ``computeJointJacobians`` (which includes forward kinematics), ``updateFramePlacement``
-        for {P}, ``getFrameJacobian`` and ``nonLinearEffects`` (RNEA with zero acceleration).
+        The same algorithms as :meth:`peg_terms`, with the results copied into a snapshot.
         """
-        model, data = self.model, self.data
-        pin.computeJointJacobians(model, data, q)
-        placement = pin.updateFramePlacement(model, data, self.peg_frame_id)
-        jacobian = pin.getFrameJacobian(model, data, self.peg_frame_id, _WORLD_ALIGNED)
-        nle = pin.nonLinearEffects(model, data, q, dq)
-        return PegKinematics(
-            placement.translation.copy(),
-            placement.rotation.copy(),
-            jacobian @ dq,
-            jacobian,
-            nle.copy(),
-        )
+        position, rotation, jacobian, nle = self.peg_terms(q, dq)
+        return PegKinematics(position.copy(), rotation.copy(), jacobian @ dq, jacobian.copy(), nle.copy())
 
     def peg_terms(
         self, q: np.ndarray, dq: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The 1 kHz law's terms: {P}'s position and rotation in {W}, its Jacobian, and C dq + g.
 
-        Runs the same algorithms as :meth:`peg_kinematics` but returns Pinocchio's own buffers
-        without copies: they are valid until the next call.
+        Runs ``computeJointJacobians`` (which includes forward kinematics), ``updateFramePlacement``
+        for {P}, ``getFrameJacobian`` and ``nonLinearEffects`` (RNEA with zero acceleration), and
+        returns Pinocchio's own buffers without copies: they are valid until the next call.
         """
         model, data = self.model, self.data
         pin.computeJointJacobians(model, data, q)

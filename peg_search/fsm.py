@@ -142,8 +142,6 @@ class InsertionFsm:
         self.timeline: list[tuple[float, str]] = []
         self.reason = ""
         self.aligned_at_start = False
-        self.search_start: float | None = None
-        self.insert_start: float | None = None
         self._reset_from: np.ndarray | None = None
         self._state = State.APPROACH
         self._enter(State.APPROACH, 0.0)
@@ -222,7 +220,6 @@ class InsertionFsm:
                 # Through the hole's top without touching: the peg was aligned from the start.
                 self.aligned_at_start = True
                 self._z_contact = float(self.p_hole_estimate[2])
-                self.search_start = time
                 return self._begin_insert(time, kin)
             else:
                 t = time - self._t_enter
@@ -242,7 +239,6 @@ class InsertionFsm:
         self._drop_threshold = (
             c.drop_depth + c.noise_margin * float(heights.std()) if len(heights) > 1 else c.drop_depth
         )
-        self.search_start = time
         self._search_t0 = time
         context = SearchContext(
             p_hole_estimate_in_world=self.p_hole_estimate.copy(),
@@ -272,7 +268,6 @@ class InsertionFsm:
         return kin.position_peg_in_world[2] < self._z_contact - self._drop_threshold
 
     def _begin_insert(self, time: float, kin: PegKinematics) -> Command:
-        self.insert_start = time
         self._insert_xy = kin.position_peg_in_world[:2].copy()
         self._enter(State.INSERT, time)
         return self._insert(time, kin)

@@ -80,8 +80,6 @@ class SearchStrategy(ABC):
 
     #: Registry name, e.g. ``"tilt"``.
     name: ClassVar[str]
-    #: FSM state names the strategy can report, in the order they occur.
-    phases: ClassVar[tuple[str, ...]]
 
     @abstractmethod
     def start(self, context: SearchContext) -> None:

@@ -69,7 +69,6 @@ class LissajousSearch(BlindPathSearch):
 
     name: ClassVar[str] = "lissajous"
     phase: ClassVar[str] = "Lissajous"
-    phases: ClassVar[tuple[str, ...]] = ("Lissajous",)
 
     def __init__(self, config: LissajousConfig | None = None) -> None:
         self.config = config or LissajousConfig()

@@ -86,7 +86,6 @@ class SpiralSearch(BlindPathSearch):
 
     name: ClassVar[str] = "spiral"
     phase: ClassVar[str] = "Spiral"
-    phases: ClassVar[tuple[str, ...]] = ("Spiral",)
 
     def __init__(self, config: SpiralConfig | None = None) -> None:
         self.config = config or SpiralConfig()

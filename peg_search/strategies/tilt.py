@@ -240,7 +240,6 @@ class TiltSearch(SearchStrategy):
     """
 
     name: ClassVar[str] = "tilt"
-    phases: ClassVar[tuple[str, ...]] = (TILT, MOVE)
 
     def __init__(self, config: TiltConfig | None = None) -> None:
         self.config = config or TiltConfig()
