@@ -13,37 +13,31 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["N_PARAMS", "law_kernel", "pack_params"]
+__all__ = ["N_PARAMS", "N_WORK", "law_kernel", "pack_gains", "pack_params"]
 
-# Layout of ``params``.
-P_D, TWIST_D, K_T, D_T, K_R, D_R, RPY_D, MAX_ERR, F_FF, M_FF, POINT, Q_NULL, K_NULL, D_NULL = (
-    0, 3, 9, 12, 15, 18, 21, 24, 25, 28, 31, 34, 41, 42,
-)  # fmt: skip
-N_PARAMS = 43
+# Layout of ``params``: first what each command sets, then the gains block, which many commands
+# share (packed once per gain set and torque limit, :func:`pack_gains`).
+P_D, TWIST_D, RPY_D, F_FF, M_FF, POINT, Q_NULL = 0, 3, 9, 12, 15, 18, 21
+K_T, D_T, K_R, D_R, MAX_ERR, K_NULL, D_NULL, LIMIT = 28, 31, 34, 37, 40, 41, 42, 43
+N_PARAMS = 50
+#: Scratch entries :func:`law_kernel` needs for a 7-joint arm (63 + joints).
+N_WORK = 70
+
+
+def pack_gains(
+    k_t: object, d_t: object, k_r: object, d_r: object, max_error: float, k_null: float, d_null: float,
+    torque_limit: np.ndarray,
+) -> np.ndarray:  # fmt: skip
+    """Pack a gain set and the torque limits into the gains block of ``params``."""
+    return np.concatenate([k_t, d_t, k_r, d_r, [max_error, k_null, d_null], torque_limit]).astype(np.float64)
 
 
 def pack_params(
-    position_d: np.ndarray, twist_d: np.ndarray, k_t: object, d_t: object, k_r: object, d_r: object,
-    rpy_d: np.ndarray, max_error: float, wrench_ff: np.ndarray, point_ff: np.ndarray, q_null: np.ndarray,
-    k_null: float, d_null: float,
+    position_d: np.ndarray, twist_d: np.ndarray, rpy_d: np.ndarray, wrench_ff: np.ndarray,
+    point_ff: np.ndarray, q_null: np.ndarray, gains_block: np.ndarray,
 ) -> np.ndarray:  # fmt: skip
-    """Pack one command's values into the kernel's parameter vector."""
-    return np.concatenate(
-        [
-            position_d,
-            twist_d,
-            k_t,
-            d_t,
-            k_r,
-            d_r,
-            rpy_d,
-            [max_error],
-            wrench_ff,
-            point_ff,
-            q_null,
-            [k_null, d_null],
-        ]
-    ).astype(np.float64)
+    """Pack one command's values and its gains block into the kernel's parameter vector."""
+    return np.concatenate([position_d, twist_d, rpy_d, wrench_ff, point_ff, q_null, gains_block])
 
 
 @numba.njit(cache=True, fastmath=False)
@@ -55,25 +49,35 @@ def _wrap(angle: float) -> float:
 def law_kernel(
     q: np.ndarray,
     dq: np.ndarray,
-    position: np.ndarray,
-    rotation: np.ndarray,
+    placement: np.ndarray,
     jacobian: np.ndarray,
     nonlinear: np.ndarray,
     params: np.ndarray,
-    torque_limit: np.ndarray,
+    work: np.ndarray,
     out: np.ndarray,
 ) -> None:  # pragma: no cover - compiled
-    """Write tau into ``out`` (see ImpedanceController for the law)."""
+    """Write tau into ``out`` (see ImpedanceController for the law).
+
+    ``placement`` is {P}'s homogeneous transform in {W} (4 x 4); ``work`` is scratch space of at
+    least :data:`N_WORK` entries, so that the kernel allocates nothing.
+    """
     nv = q.shape[0]
-    twist = np.zeros(6)
+    position = placement[:3, 3]
+    rotation = placement[:3, :3]
+    twist = work[0:6]
+    wrench = work[6:12]
+    e = work[12:15]
+    local = work[15:18]
+    r = work[18:21]
+    b = work[21:27]
+    a = work[27:63].reshape((6, 6))
+    posture = work[63 : 63 + nv]
     for i in range(6):
         s = 0.0
         for j in range(nv):
             s += jacobian[i, j] * dq[j]
         twist[i] = s
-    wrench = np.zeros(6)
     # translation: saturated spring and damper, in {W}
-    e = np.empty(3)
     norm2 = 0.0
     for i in range(3):
         e[i] = params[P_D + i] - position[i]
@@ -95,7 +99,6 @@ def law_kernel(
     wrench[4] = sy * u + cy * k_y
     wrench[5] = k_z
     # rotational damping, diagonal in the tool frame: R D R^T (omega_d - omega)
-    local = np.zeros(3)
     for i in range(3):
         s = 0.0
         for j in range(3):
@@ -107,8 +110,8 @@ def law_kernel(
             s += rotation[i, j] * local[j]
         wrench[3 + i] += s
     # feed-forward wrench F at {a}: [f; m + r x f], r = R a
-    r = np.zeros(3)
     for i in range(3):
+        r[i] = 0.0
         for j in range(3):
             r[i] += rotation[i, j] * params[POINT + j]
     f0, f1, f2 = params[F_FF], params[F_FF + 1], params[F_FF + 2]
@@ -119,11 +122,8 @@ def law_kernel(
     wrench[4] += params[M_FF + 1] + r[2] * f0 - r[0] * f2
     wrench[5] += params[M_FF + 2] + r[0] * f1 - r[1] * f0
     # null space: posture - J^T (J J^T)^-1 J posture, by Cholesky of J J^T
-    posture = np.empty(nv)
     for j in range(nv):
         posture[j] = params[K_NULL] * (params[Q_NULL + j] - q[j]) - params[D_NULL] * dq[j]
-    a = np.zeros((6, 6))
-    b = np.zeros(6)
     for i in range(6):
         for k in range(i + 1):
             s = 0.0
@@ -154,5 +154,5 @@ def law_kernel(
         s = nonlinear[j] + posture[j]
         for i in range(6):
             s += jacobian[i, j] * (wrench[i] - b[i])
-        limit = torque_limit[j]
+        limit = params[LIMIT + j]
         out[j] = min(max(s, -limit), limit)

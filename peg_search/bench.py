@@ -7,8 +7,7 @@ the physics state, then times from that state:
   recorded in an identical untimed run, are replayed from the same state, so both timings see the
   same contacts (the mean active contacts of each timing are reported too);
 - ``control_step_us``: the trial loop itself (:class:`~peg_search.trial.TrialRunner.tick`):
-  sensing, the 50 Hz FSM's share, the impedance law with Pinocchio, logging, ``mj_step1`` /
-  ``mj_step2``, with the peg in contact: the spiral search, the costliest part of a sweep, sliding
+  sensing, the 50 Hz FSM's share, the impedance law with Pinocchio, logging, ``mj_step``, with the peg in contact: the spiral search, the costliest part of a sweep, sliding
   pressed on the plate.
 
 It prints figures; it is never a timed test.
@@ -23,7 +22,6 @@ from typing import Any
 import numpy as np
 
 from peg_search.config import SceneConfig
-from peg_search.sensing import Observation
 from peg_search.trial import TrialConfig, TrialRunner
 
 __all__ = ["run_benchmark"]
@@ -50,42 +48,39 @@ def run_benchmark(steps: int = 2000, repeats: int = 3, scene: SceneConfig | None
             pass
         return runner
 
-    control, contact_counts = math.inf, []
+    # The trajectory once, untimed, recording the torques, so that bare mj_step can replay them.
+    runner = pressed_runner()
+    sim, law, per_tick = runner.sim, runner._law, runner.steps_per_tick
+    pressed = sim.save_state()
+    ticks = max(1, steps // per_tick)
+    n_steps = ticks * per_tick
+    controls: list[np.ndarray] = []
+
+    def recording_law(q: np.ndarray, dq: np.ndarray, out: np.ndarray) -> None:
+        law(q, dq, out)
+        controls.append(out.copy())
+
+    runner._law = recording_law
+    for _ in range(ticks):
+        runner.tick()
+    torques = np.array(controls)
+
+    # Timings interleaved (control, bare, control, ...) so that a change in the machine's load
+    # weighs on both; the fastest of each is kept.
+    control, bare, contact_counts, bare_counts = math.inf, math.inf, [], []
     for _ in range(repeats):
         runner = pressed_runner()
-        ticks = max(1, steps // runner.steps_per_tick)
-        n_steps = ticks * runner.steps_per_tick
         start = time.perf_counter()
         for _ in range(ticks):
             if runner.tick():
                 raise RuntimeError(f"the benchmark trial ended early: {runner.reason}")
             contact_counts.append(runner.sim.n_contacts)
         control = min(control, (time.perf_counter() - start) / n_steps)
-    state = runner.fsm.state
-
-    # The same trajectory again, untimed, recording the torques; then bare mj_step replays them.
-    runner = pressed_runner()
-    sim = runner.sim
-    pressed = sim.save_state()
-    law = runner._law
-    controls: list[np.ndarray] = []
-
-    def recording_law(obs: Observation) -> np.ndarray:
-        tau = law(obs)
-        controls.append(tau.copy())
-        return tau
-
-    runner._law = recording_law
-    for _ in range(ticks):
-        runner.tick()
-    torques = np.array(controls)
-    bare, bare_counts = math.inf, []
-    for _ in range(repeats):
+        state = runner.fsm.state
         sim.restore_state(pressed)
         start = time.perf_counter()
         for k in range(ticks):
-            tick = slice(k * runner.steps_per_tick, (k + 1) * runner.steps_per_tick)
-            sim.step_bare(runner.steps_per_tick, torques[tick])
+            sim.step_bare(per_tick, torques[k * per_tick : (k + 1) * per_tick])
             bare_counts.append(sim.n_contacts)
         bare = min(bare, (time.perf_counter() - start) / n_steps)
     return {

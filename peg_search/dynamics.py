@@ -84,24 +84,24 @@ class Dynamics:
 
         The same algorithms as :meth:`peg_terms`, with the results copied into a snapshot.
         """
-        position, rotation, jacobian, nle = self.peg_terms(q, dq)
-        return PegKinematics(position.copy(), rotation.copy(), jacobian @ dq, jacobian.copy(), nle.copy())
+        placement, jacobian, nle = self.peg_terms(q, dq)
+        return PegKinematics(
+            placement[:3, 3].copy(), placement[:3, :3].copy(), jacobian @ dq, jacobian.copy(), nle.copy()
+        )
 
-    def peg_terms(
-        self, q: np.ndarray, dq: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """The 1 kHz law's terms: {P}'s position and rotation in {W}, its Jacobian, and C dq + g.
+    def peg_terms(self, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The 1 kHz law's terms: {P}'s pose in {W} (4 x 4 homogeneous), its Jacobian, and C dq + g.
 
         Runs ``computeJointJacobians`` (which includes forward kinematics), ``updateFramePlacement``
         for {P}, ``getFrameJacobian`` and ``nonLinearEffects`` (RNEA with zero acceleration), and
-        returns Pinocchio's own buffers without copies: they are valid until the next call.
+        returns arrays that are valid until the next call (C dq + g is Pinocchio's own buffer).
         """
         model, data = self.model, self.data
         pin.computeJointJacobians(model, data, q)
         placement = pin.updateFramePlacement(model, data, self.peg_frame_id)
         jacobian = pin.getFrameJacobian(model, data, self.peg_frame_id, _WORLD_ALIGNED)
         nle = pin.nonLinearEffects(model, data, q, dq)
-        return placement.translation, placement.rotation, jacobian, nle
+        return placement.homogeneous, jacobian, nle
 
     def peg_pose(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Forward kinematics of {P}: (position in {W} [m], rotation {P} to {W})."""

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from peg_search._kernel import N_PARAMS, law_kernel, pack_params
+from peg_search._kernel import N_PARAMS, N_WORK, law_kernel, pack_gains, pack_params
 from peg_search.config import check_finite
 from peg_search.dynamics import Dynamics
 from peg_search.errors import InvalidParameterError
@@ -30,12 +30,24 @@ __all__ = [
 Vec3 = tuple[float, float, float]
 
 
-def _frozen_array(value: object, shape: tuple[int, ...], name: str) -> np.ndarray:
-    array = np.array(value, dtype=float)
-    if array.shape != shape or not np.all(np.isfinite(array)):
-        raise InvalidParameterError(name, value, f"finite numbers of shape {shape}")
-    array.setflags(write=False)
-    return array
+def _frozen_arrays(owner: object, shapes: tuple[tuple[str, tuple[int, ...]], ...]) -> None:
+    """Replace the named fields of a frozen dataclass by read-only float copies of their shapes.
+
+    One finiteness check covers all of them (this runs at the FSM's 50 Hz); only when it fails are
+    the fields checked one by one to name the bad one.
+    """
+    arrays = []
+    for name, shape in shapes:
+        value = getattr(owner, name)
+        array = np.array(value, dtype=float)
+        if array.shape != shape:
+            raise InvalidParameterError(name, value, f"finite numbers of shape {shape}")
+        array.flags.writeable = False
+        object.__setattr__(owner, name, array)
+        arrays.append(array)
+    if not np.isfinite(np.concatenate(arrays)).all():
+        name = next(n for (n, _), a in zip(shapes, arrays, strict=True) if not np.isfinite(a).all())
+        raise InvalidParameterError(name, getattr(owner, name), "finite numbers")
 
 
 @dataclass(frozen=True)
@@ -101,16 +113,19 @@ class Command:
     q_null: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        for name, shape in (
-            ("position_d_in_world", (3,)),
-            ("rpy_d", (3,)),
-            ("twist_d_in_world", (6,)),
-            ("wrench_ff_in_world", (6,)),
-            ("point_ff_in_peg", (3,)),
-        ):
-            object.__setattr__(self, name, _frozen_array(getattr(self, name), shape, name))
+        shapes: tuple[tuple[str, tuple[int, ...]], ...] = _COMMAND_SHAPES
         if self.q_null is not None:
-            object.__setattr__(self, "q_null", _frozen_array(self.q_null, (7,), "q_null"))
+            shapes = (*shapes, ("q_null", (7,)))
+        _frozen_arrays(self, shapes)
+
+
+_COMMAND_SHAPES = (
+    ("position_d_in_world", (3,)),
+    ("rpy_d", (3,)),
+    ("twist_d_in_world", (6,)),
+    ("wrench_ff_in_world", (6,)),
+    ("point_ff_in_peg", (3,)),
+)
 
 
 def wrap_angle(angle: np.ndarray) -> np.ndarray:
@@ -175,28 +190,47 @@ class ImpedanceController:
         self.q_null = np.asarray(q_null, dtype=float).copy()
         self._command: Command | None = None
         self._params = np.zeros(N_PARAMS)
+        self._gains: ImpedanceGains | None = None
+        self._gains_block = np.zeros(0)
+        self._peg_terms = dynamics.peg_terms
+        self._work = np.empty(N_WORK)
 
-    def _prepare(self, command: Command) -> None:
-        """Pack a new command for the kernel (once per 50 Hz command)."""
+    def set_command(self, command: Command) -> None:
+        """Hold ``command`` from now on; its values are packed for the kernel once, here (50 Hz)."""
+        if command is self._command:
+            return
         g = command.gains
+        if g is not self._gains:
+            self._gains = g
+            self._gains_block = pack_gains(
+                g.stiffness_translation, g.damping_translation, g.stiffness_rotation,
+                g.damping_rotation_in_tool, g.max_position_error, g.null_stiffness, g.null_damping,
+                self.torque_limit,
+            )  # fmt: skip
         self._command = command
         self._params = pack_params(
-            command.position_d_in_world, command.twist_d_in_world, g.stiffness_translation,
-            g.damping_translation, g.stiffness_rotation, g.damping_rotation_in_tool, command.rpy_d,
-            g.max_position_error, command.wrench_ff_in_world, command.point_ff_in_peg,
-            self.q_null if command.q_null is None else command.q_null, g.null_stiffness, g.null_damping,
+            command.position_d_in_world, command.twist_d_in_world, command.rpy_d,
+            command.wrench_ff_in_world, command.point_ff_in_peg,
+            self.q_null if command.q_null is None else command.q_null, self._gains_block,
         )  # fmt: skip
 
-    def torque(self, q: np.ndarray, dq: np.ndarray, command: Command) -> np.ndarray:
-        """The commanded joint torque tau [N m] at (q, dq), saturated at the limits.
+    def write_torque(self, q: np.ndarray, dq: np.ndarray, out: np.ndarray) -> None:
+        """The 1 kHz law under the held command: tau [N m] at (q, dq) into ``out``, saturated.
 
-        Pinocchio gives {P}'s pose, Jacobian and C dq + g; the arithmetic runs in one compiled
-        kernel (:mod:`peg_search._kernel`), with T^-T in closed form and the null-space projection
-        as one Cholesky solve of J J^T. ``tests/test_impedance.py`` holds it equal to the equation.
+        A :data:`peg_search.sim.ControlLaw`. Pinocchio gives {P}'s pose, Jacobian and C dq + g; the
+        arithmetic runs in one compiled kernel (:mod:`peg_search._kernel`), with T^-T in closed
+        form and the null-space projection as one Cholesky solve of J J^T.
+        ``tests/test_impedance.py`` holds it equal to the equation.
         """
-        if command is not self._command:
-            self._prepare(command)
-        position, rotation, jacobian, nonlinear = self.dynamics.peg_terms(q, dq)
+        placement, jacobian, nonlinear = self._peg_terms(q, dq)
+        law_kernel(q, dq, placement, jacobian, nonlinear, self._params, self._work, out)
+
+    def torque(self, q: np.ndarray, dq: np.ndarray, command: Command) -> np.ndarray:
+        """The joint torque tau [N m] that ``command`` asks for at (q, dq) (a new array).
+
+        Holds ``command`` from now on (:meth:`set_command`), then evaluates :meth:`write_torque`.
+        """
+        self.set_command(command)
         tau = np.empty(q.shape[0])
-        law_kernel(q, dq, position, rotation, jacobian, nonlinear, self._params, self.torque_limit, tau)
+        self.write_torque(q, dq, tau)
         return tau

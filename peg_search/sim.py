@@ -1,10 +1,12 @@
 """The simulator: the only module that writes MuJoCo's MjData.
 
-Each 1 ms step is ``mj_step1`` (positions and velocities, kinematics, forces that do not depend on
-the control) -> read the :class:`~peg_search.sensing.Observation` -> the caller's control law ->
-``ctrl`` -> ``mj_step2`` (actuation, constraint solve, integration). The law thus sees fresh
-kinematics at no extra cost, and tau_ext is the joint-space constraint force of the previous solve,
-as a joint torque sensor delivers it one sample late.
+Each 1 ms step reads the sensors (the :class:`~peg_search.sensing.Observation` of q, dq and
+tau_ext), lets the caller's control law write its joint torques into ``ctrl``, and calls
+``mj_step``. tau_ext is thus the joint-space constraint force of the previous step's solve, as a
+joint torque sensor delivers it one sample late. The law reads only q and dq (read-only views, no
+copies per step); the strategies get whole observations at 50 Hz from :meth:`Simulator.observe`.
+One reading per instant: with sensor noise, the law and :meth:`Simulator.observe` at the same
+simulated time see the same noisy sample.
 
 Divergence (a MuJoCo warning about bad accelerations, positions, velocities or controls, or a
 non-finite state) raises :class:`~peg_search.errors.DivergenceError`.
@@ -15,6 +17,7 @@ logging, metrics and tests; controllers and strategies never receive the simulat
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import NamedTuple
 
@@ -28,8 +31,10 @@ from peg_search.sensing import Observation, SensorNoise
 
 __all__ = ["ContactReport", "ControlLaw", "Simulator"]
 
-#: A control law: the observation in, joint torques [N m] out.
-ControlLaw = Callable[[Observation], np.ndarray]
+#: A 1 kHz control law ``law(q, dq, out)``: from the sensed joint positions q [rad] and velocities
+#: dq [rad/s], shape (7,), write the joint torques [N m] into ``out``, shape (7,). The simulator
+#: hands the law MuJoCo's ``ctrl`` as ``out``, so no torque is copied per step.
+ControlLaw = Callable[[np.ndarray, np.ndarray, np.ndarray], None]
 
 _DIVERGENCE_WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQACC,
@@ -94,10 +99,13 @@ class Simulator:
         self._force6 = np.zeros(6)
         # Read-only views of the sensed quantities, for the 1 kHz law (no copies per step).
         d = self._data
-        self._views = (d.qpos[:7], d.qvel[:7], d.qfrc_constraint[:7])
-        for view in self._views:
+        self._sensed = (d.qpos[:7], d.qvel[:7], d.qfrc_constraint[:7])
+        for view in self._sensed:
             view.flags.writeable = False
-        self.last_observation: Observation | None = None
+        self._ctrl = d.ctrl[:7]
+        self._state_views = (d.qpos, d.qvel)
+        self._warnings = [d.warning[int(w)] for w in _DIVERGENCE_WARNINGS]
+        self._reading: Observation | None = None  # the noisy reading of the present instant
 
     @property
     def time(self) -> float:
@@ -121,40 +129,72 @@ class Simulator:
         mujoco.mj_resetData(self.model, self._data)
         self._data.qpos[:7] = q
         mujoco.mj_forward(self.model, self._data)
+        self._reading = None
 
     def observe(self) -> Observation:
-        """The proprioceptive observation of the current state (with noise if configured)."""
+        """The proprioceptive reading of the present instant (with noise if configured).
+
+        A snapshot (read-only copies). With noise, every call at the same simulated time returns
+        the same sample, the one the control law sees in the step that starts there.
+        """
         d = self._data
-        q, dq, tau_ext = d.qpos[:7].copy(), d.qvel[:7].copy(), d.qfrc_constraint[:7].copy()
-        if self.noise.active:
+        reading = self._reading
+        if reading is not None and reading.time == d.time:
+            return reading
+        q, dq, tau_ext = (view.copy() for view in self._sensed)
+        if self._noisy:
             q, dq, tau_ext = self.noise.corrupt(q, dq, tau_ext, self._rng)
         for a in (q, dq, tau_ext):
             a.setflags(write=False)
-        return Observation(float(d.time), q, dq, tau_ext)
-
-    def step(self, law: ControlLaw) -> np.ndarray:
-        """Advance one timestep under ``law``; returns the applied torque [N m].
-
-        Without sensor noise the law gets live read-only views of q, dq and tau_ext, valid during
-        the call (the observation is kept as :attr:`last_observation` until the next step).
-        """
-        m, d = self.model, self._data
-        mujoco.mj_step1(m, d)
+        reading = Observation(float(d.time), q, dq, tau_ext)
         if self._noisy:
-            obs = self.observe()
+            self._reading = reading
+        return reading
+
+    def advance(self, law: ControlLaw, n_steps: int = 1) -> None:
+        """Advance ``n_steps`` timesteps under ``law`` (no divergence check: see :meth:`check`).
+
+        Each step: the law writes ``ctrl`` from the sensed q and dq, then ``mj_step``. Without noise
+        the law gets live read-only views of q and dq, valid during the call.
+        """
+        m, d, ctrl, step = self.model, self._data, self._ctrl, mujoco.mj_step
+        if self._noisy:
+            for _ in range(n_steps):
+                reading = self.observe()
+                law(reading.q, reading.dq, ctrl)
+                step(m, d)
+            return
+        q, dq, _ = self._sensed
+        for _ in range(n_steps):
+            law(q, dq, ctrl)
+            step(m, d)
+
+    def read_into(self, q: np.ndarray, dq: np.ndarray, tau_ext: np.ndarray) -> float:
+        """For the log: copy the present reading into the given arrays; returns its time [s].
+
+        The reading is the one :meth:`observe` gives now (noisy if configured).
+        """
+        if self._noisy:
+            reading = self.observe()
+            q[:], dq[:], tau_ext[:] = reading.q, reading.dq, reading.tau_ext
         else:
-            q, dq, tau_ext = self._views
-            obs = Observation(d.time, q, dq, tau_ext)
-        self.last_observation = obs
-        tau = law(obs)
-        d.ctrl[:] = tau
-        mujoco.mj_step2(m, d)
-        return tau
+            q[:], dq[:], tau_ext[:] = self._sensed
+        return float(self._data.time)
+
+    def read_step_into(self, tau: np.ndarray, position: np.ndarray, rotation: np.ndarray) -> None:
+        """For the log, right after a step: copy its torque and the true pose at its start.
+
+        The torque [N m] is the law's; the pose of {P} is MuJoCo's kinematics of the state the step
+        started from, which the step computed. ``rotation`` gets the 9 entries of {P}'s rotation in {W}, row by row.
+        """
+        d = self._data
+        tau[:] = self._ctrl
+        position[:] = d.site_xpos[self._peg_site]
+        rotation[:] = d.site_xmat[self._peg_site]
 
     def run(self, law: ControlLaw, n_steps: int) -> None:
         """Advance ``n_steps`` timesteps under ``law``, then check for divergence."""
-        for _ in range(n_steps):
-            self.step(law)
+        self.advance(law, n_steps)
         self.check()
 
     def save_state(self) -> np.ndarray:
@@ -168,6 +208,7 @@ class Simulator:
         """Restore a state from :meth:`save_state` and recompute the derived quantities."""
         mujoco.mj_setState(self.model, self._data, state, mujoco.mjtState.mjSTATE_INTEGRATION)
         mujoco.mj_forward(self.model, self._data)
+        self._reading = None
 
     @property
     def n_contacts(self) -> int:
@@ -192,13 +233,13 @@ class Simulator:
 
     def check(self) -> None:
         """Raise :class:`DivergenceError` if MuJoCo warned of divergence or the state is not finite."""
-        d = self._data
-        for warning in _DIVERGENCE_WARNINGS:
-            if d.warning[warning].number > 0:
+        for warning, stat in zip(_DIVERGENCE_WARNINGS, self._warnings, strict=True):
+            if stat.number > 0:
                 detail = f" ({_last_warning[0]})" if _last_warning[0] else ""
-                raise DivergenceError(f"MuJoCo warning {warning.name}{detail}", float(d.time))
-        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
-            raise DivergenceError("non-finite joint state", float(d.time))
+                raise DivergenceError(f"MuJoCo warning {warning.name}{detail}", float(self._data.time))
+        qpos, qvel = self._state_views
+        if not math.isfinite(qpos @ qpos + qvel @ qvel):  # a NaN or inf anywhere (or |x| > 1e154)
+            raise DivergenceError("non-finite joint state", float(self._data.time))
 
     def render(self, renderer: mujoco.Renderer, camera: str) -> np.ndarray:
         """An RGB image of the current state from a named camera (reads MjData, writes nothing)."""

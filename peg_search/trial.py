@@ -28,7 +28,8 @@ from peg_search.fsm import FsmConfig, InsertionFsm, Outcome, State
 from peg_search.impedance import Command, rpy_of
 from peg_search.metrics import Metrics, compute_metrics
 from peg_search.rig import START_HEIGHT, Rig
-from peg_search.sensing import Observation, SensorNoise
+from peg_search.sensing import SensorNoise
+from peg_search.sim import ControlLaw, Simulator
 from peg_search.strategies import STRATEGIES, make_strategy
 
 __all__ = [
@@ -46,6 +47,7 @@ __all__ = [
 FSM_RATE = 50.0
 #: Every state name, in a fixed order: the log stores a state as its index here.
 STATE_NAMES = tuple(s.value for s in State)
+STATE_INDEX = {name: i for i, name in enumerate(STATE_NAMES)}
 
 
 @dataclass(frozen=True)
@@ -215,30 +217,30 @@ class _Buffers:
     def __init__(self, n: int) -> None:
         self.n = 0
         self.t = np.zeros(n)
+        self.tau = np.zeros((n, 7))
         self.q = np.zeros((n, 7))
         self.dq = np.zeros((n, 7))
         self.tau_ext = np.zeros((n, 7))
-        self.tau = np.zeros((n, 7))
         self.position = np.zeros((n, 3))
-        self.rpy = np.zeros((n, 3))
+        self.rotation = np.zeros((n, 9))  # of {P} in {W}, row by row
         self.state = np.zeros(n, dtype=np.int16)
         self.x_d = np.zeros((n, 3))
         self.wrench = np.zeros((n, 6))
         self.point = np.zeros((n, 3))
 
-    def add(
-        self, obs: Observation, tau: np.ndarray, pose: tuple[np.ndarray, np.ndarray], state: int, cmd: Command
-    ) -> None:
+    def add(self, sim: Simulator, law: ControlLaw, state: int, cmd: Command) -> None:
+        """Take one 1 ms step under ``law`` and log it (past the buffers' end: just step).
+
+        A row: the reading the step started from, its torque, the true pose of {P} at its start,
+        the FSM state and the command.
+        """
         i = self.n
         if i >= len(self.t):
+            sim.advance(law, 1)
             return
-        self.t[i] = obs.time
-        self.q[i] = obs.q
-        self.dq[i] = obs.dq
-        self.tau_ext[i] = obs.tau_ext
-        self.tau[i] = tau
-        self.position[i] = pose[0]
-        self.rpy[i] = rpy_of(pose[1])
+        self.t[i] = sim.read_into(self.q[i], self.dq[i], self.tau_ext[i])
+        sim.advance(law, 1)
+        sim.read_step_into(self.tau[i], self.position[i], self.rotation[i])
         self.state[i] = state
         self.x_d[i] = cmd.position_d_in_world
         self.wrench[i] = cmd.wrench_ff_in_world
@@ -247,9 +249,12 @@ class _Buffers:
 
     def freeze(self, timeline: list[tuple[float, str]]) -> TrialLog:
         n = self.n
+        rpy = np.array([rpy_of(r.reshape(3, 3)) for r in self.rotation[:n]]).reshape(
+            n, 3
+        )  # once, not per step
         return TrialLog(
             self.t[:n], self.q[:n], self.dq[:n], self.tau_ext[:n], self.tau[:n], self.position[:n],
-            self.rpy[:n], self.state[:n], self.x_d[:n], self.wrench[:n], self.point[:n], list(timeline),
+            rpy, self.state[:n], self.x_d[:n], self.wrench[:n], self.point[:n], list(timeline),
         )  # fmt: skip
 
 
@@ -284,25 +289,20 @@ class TrialRunner:
         self.steps_per_tick = max(1, round(1.0 / (FSM_RATE * sim.timestep)))
         self.n_ticks = math.ceil(config.time_limit * FSM_RATE)
         self.buffers = _Buffers(self.n_ticks * self.steps_per_tick // config.log_every + 2)
-        self._command: list[Command] = []
         self._step = 0
         self._ticks = 0
         self.outcome: Outcome | None = None
         self.reason = ""
 
-        torque = self.rig.controller.torque
-        command = self._command
+        controller, sim = self.rig.controller, self.sim
+        law: ControlLaw = controller.write_torque
 
-        def law(obs: Observation) -> np.ndarray:
-            return torque(obs.q, obs.dq, command[0])
+        def faulty_law(q: np.ndarray, dq: np.ndarray, out: np.ndarray) -> None:  # test hook: NaN from 1 s on
+            law(q, dq, out)
+            if sim.time >= 1.0:
+                out[:] = np.nan
 
-        def faulty_law(obs: Observation) -> np.ndarray:  # the test hook: NaN torques from 1 s on
-            tau = torque(obs.q, obs.dq, command[0])
-            if obs.time >= 1.0:
-                tau[:] = np.nan
-            return tau
-
-        self._law = faulty_law if config.fault == "nan_torque" else law
+        self._law: ControlLaw = faulty_law if config.fault == "nan_torque" else law
 
     @property
     def done(self) -> bool:
@@ -326,17 +326,18 @@ class TrialRunner:
                 else:
                     self._end(Outcome.FAIL, fsm.reason)
                 return True
-            self._command[:] = [command]
-            state_index = STATE_NAMES.index(fsm.state)
+            self.rig.controller.set_command(command)
+            state_index = STATE_INDEX[fsm.state]
             buffers = self.buffers
-            for _ in range(self.steps_per_tick):
-                if self._step % log_every == 0:
-                    pose = sim.peg_pose()  # of the state the step starts from
-                    tau = sim.step(law)
-                    buffers.add(sim.last_observation, tau, pose, state_index, command)  # type: ignore[arg-type]
-                else:
-                    sim.step(law)
-                self._step += 1
+            step, end = self._step, self._step + self.steps_per_tick
+            while step < end:
+                if step % log_every == 0:  # this step, logged
+                    buffers.add(sim, law, state_index, command)
+                    step += 1
+                n = min(end, -(-step // log_every) * log_every) - step
+                sim.advance(law, n)
+                step += n
+            self._step = end
             sim.check()
         except DivergenceError as exc:
             self._end(Outcome.DIVERGED, str(exc))

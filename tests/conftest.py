@@ -25,16 +25,15 @@ class Driver:
 
     def __init__(self, rig: Rig) -> None:
         self.rig = rig
-        self.command: Command | None = None
 
-    def law(self, obs):
-        return self.rig.controller.torque(obs.q, obs.dq, self.command)
+    def law(self, q, dq, out):
+        self.rig.controller.write_torque(q, dq, out)
 
     def run(self, command: Command, seconds: float, each: Callable[[], None] | None = None) -> None:
-        self.command = command
+        self.rig.controller.set_command(command)
         steps = round(seconds / self.rig.sim.timestep)
         for _ in range(steps):
-            self.rig.sim.step(self.law)
+            self.rig.sim.advance(self.law)
             if each is not None:
                 each()
         self.rig.sim.check()

@@ -33,7 +33,7 @@ def test_press_gives_the_commanded_force_and_tau_ext_is_jt_f(pressed):
     obs = sim.observe()
     p, _ = sim.peg_pose()
     jt_f = driver.rig.dynamics.peg_jacobian(obs.q).T @ _wrench_at_peg(report, p)
-    sim.step(driver.law)  # tau_ext is the constraint force of the solve that ``report`` shows
+    sim.advance(driver.law)  # tau_ext is the constraint force of the solve that ``report`` shows
     tau_ext = sim.observe().tau_ext
     assert np.linalg.norm(tau_ext - jt_f) <= 0.02 * np.linalg.norm(jt_f)
 

@@ -39,11 +39,12 @@ def test_free_space_step_settles_without_overshoot():
     goal = start + np.array([0.05, 0.0, 0.0])
     command = Command(goal, PEG_DOWN_RPY)
     sim = rig.sim
-    law = lambda obs: rig.controller.torque(obs.q, obs.dq, command)  # noqa: E731
+    rig.controller.set_command(command)
+    law = rig.controller.write_torque
     along, tilt = [], []
     _, r0 = sim.peg_pose()
     for _ in range(2000):
-        sim.step(law)
+        sim.advance(law)
         p, r = sim.peg_pose()
         along.append((p - start)[0])
         tilt.append(np.degrees(np.linalg.norm(pin.log3(r @ r0.T))))

@@ -34,7 +34,7 @@ def test_noise_is_seeded_and_zero_by_default():
 def test_divergence_raises_the_package_error():
     rig = Rig.build()
     with pytest.raises(DivergenceError, match="diverged") as info:
-        rig.sim.run(lambda obs: np.full(7, np.nan), 50)
+        rig.sim.run(lambda q, dq, out: out.fill(np.nan), 50)
     assert isinstance(info.value, PegSearchError)
 
 
@@ -45,3 +45,24 @@ def test_wrench_estimate_inverts_jt_f(scene):
     jac = Dynamics(scene.pin_model).peg_jacobian(Q_HOME)
     wrench = np.array([1.0, -2.0, 5.0, 0.1, 0.0, -0.2])
     np.testing.assert_allclose(estimate_wrench(jac, jac.T @ wrench), wrench, atol=1e-9)
+
+
+def test_one_reading_per_instant():
+    """The law and observe() at one simulated time see the same sample, noisy or not; each step
+    starts from a new one."""
+    for noise in (SensorNoise(), SensorNoise(q_std=1e-3, dq_std=1e-3, tau_ext_std=0.1)):
+        sim = Rig.build(noise=noise, seed=3).sim
+        seen: list[np.ndarray] = []
+
+        def law(q, dq, out, seen=seen):
+            seen.append(q.copy())
+            out[:] = 0.0
+
+        readings = []
+        for _ in range(2):
+            readings.append(sim.observe())
+            np.testing.assert_array_equal(sim.observe().q, readings[-1].q)  # read twice, same
+            sim.advance(law, 1)
+        for reading, q in zip(readings, seen, strict=True):
+            np.testing.assert_array_equal(q, reading.q)
+        assert not np.array_equal(readings[0].q, readings[1].q)

@@ -92,3 +92,19 @@ def test_success_is_what_the_simulation_says_not_what_the_fsm_believes():
     assert [s for _, s in result.log.timeline][-2:] == ["Finish", "Fail"]
     honest = run_trial(TrialConfig(dr=0.0003, theta=0.0))
     assert honest.outcome == "success"
+
+
+def test_each_log_row_is_one_instant():
+    """A row's q, true pose of {P} and time belong to one state: the pose is the forward kinematics
+    of the logged q (Pinocchio and MuJoCo agree to 1e-8), not of the step before or after."""
+    from peg_search.dynamics import Dynamics
+    from peg_search.model import load_scene
+
+    config = TrialConfig(dr=0.008, theta=0.5, time_limit=0.6)  # the descent: the peg moves
+    log = run_trial(config).log
+    dynamics = Dynamics(load_scene(config.scene).pin_model)
+    fk = np.array([dynamics.peg_pose(q)[0] for q in log.q])
+    assert np.abs(fk - log.position_peg_in_world).max() < 1e-7
+    one_step_off = np.abs(fk[1:] - log.position_peg_in_world[:-1]).max()
+    assert one_step_off > 1e-6  # the check above can tell a row one 1 ms step off
+    assert np.allclose(np.diff(log.t), 0.01)
