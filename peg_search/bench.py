@@ -7,28 +7,106 @@ the physics state, then times from that state:
   recorded in an identical untimed run, are replayed from the same state, so both timings see the
   same contacts (the mean active contacts of each timing are reported too);
 - ``control_step_us``: the trial loop itself (:class:`~peg_search.trial.TrialRunner.tick`):
-  sensing, the 50 Hz FSM's share, the impedance law with Pinocchio, logging, ``mj_step``, with the peg in contact: the spiral search, the costliest part of a sweep, sliding
-  pressed on the plate.
+  sensing, the 50 Hz FSM's share, the impedance law with Pinocchio, logging, ``mj_step``, with the
+  peg in contact: the spiral search, the costliest part of a sweep, sliding pressed on the plate.
 
-It prints figures; it is never a timed test.
+:func:`run_profile` splits the control step into its parts on the same trajectory. It prints
+figures; it is never a timed test.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from typing import Any
+from collections.abc import Callable
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from peg_search.config import SceneConfig
 from peg_search.trial import TrialConfig, TrialRunner
 
-__all__ = ["run_benchmark"]
+__all__ = ["run_benchmark", "run_profile", "run_throughput"]
+
+
+class _Recording(NamedTuple):
+    """One untimed run of the benchmark's trajectory, to replay and to time against."""
+
+    pressed_runner: Callable[[], TrialRunner]
+    runner: TrialRunner  # after the recorded ticks
+    pressed_state: np.ndarray
+    torques: np.ndarray  # (n_steps, 7)
+    states: list[tuple[np.ndarray, np.ndarray]]  # (q, dq) the law saw at each step
+    ticks: int
+
+
+def _record(steps: int, scene: SceneConfig | None) -> _Recording:
+    """Press the peg (a spiral trial's Approach), then run ``steps`` recording the law's in and out."""
+    config = TrialConfig(method="spiral", dr=0.010, theta=math.radians(30.0), scene=scene or SceneConfig())
+
+    def pressed_runner() -> TrialRunner:
+        runner = TrialRunner(config)  # deterministic: every runner reaches the same state
+        while runner.fsm.state == "Approach" and not runner.tick():
+            pass
+        return runner
+
+    runner = pressed_runner()
+    pressed = runner.sim.save_state()
+    law = runner._law
+    torques: list[np.ndarray] = []
+    states: list[tuple[np.ndarray, np.ndarray]] = []
+
+    def recording_law(q: np.ndarray, dq: np.ndarray, out: np.ndarray) -> None:
+        law(q, dq, out)
+        torques.append(out.copy())
+        states.append((q.copy(), dq.copy()))
+
+    runner._law = recording_law
+    ticks = max(1, steps // runner.steps_per_tick)
+    for _ in range(ticks):
+        if runner.tick():
+            raise RuntimeError(f"the benchmark trial ended early: {runner.reason}")
+    return _Recording(pressed_runner, runner, pressed, np.array(torques), states, ticks)
+
+
+def _time_ticks(runner: TrialRunner, ticks: int) -> tuple[float, list[int]]:
+    """Wall time of ``ticks`` trial ticks [s] and the active contacts after each."""
+    contacts = []
+    start = time.perf_counter()
+    for _ in range(ticks):
+        if runner.tick():
+            raise RuntimeError(f"the benchmark trial ended early: {runner.reason}")
+        contacts.append(runner.sim.n_contacts)
+    return time.perf_counter() - start, contacts
+
+
+def _time_bare(rec: _Recording) -> tuple[float, list[int]]:
+    """Wall time of plain ``mj_step`` replaying the recorded torques from the pressed state [s]."""
+    sim, per_tick = rec.runner.sim, rec.runner.steps_per_tick
+    sim.restore_state(rec.pressed_state)
+    contacts = []
+    start = time.perf_counter()
+    for k in range(rec.ticks):
+        sim.step_bare(per_tick, rec.torques[k * per_tick : (k + 1) * per_tick])
+        contacts.append(sim.n_contacts)
+    return time.perf_counter() - start, contacts
+
+
+def _replaying_law(torques: np.ndarray) -> Callable[[np.ndarray, np.ndarray, np.ndarray], None]:
+    """A law that ignores its input and plays back recorded torques, one row per step."""
+    replay = iter(torques)
+
+    def law(q: np.ndarray, dq: np.ndarray, out: np.ndarray) -> None:
+        out[:] = next(replay)
+
+    return law
 
 
 def run_benchmark(steps: int = 2000, repeats: int = 3, scene: SceneConfig | None = None) -> dict[str, Any]:
     """Time bare and full steps with the peg sliding pressed on the plate.
+
+    Timings are interleaved (control, bare, control, ...) so that a change in the machine's load
+    weighs on both; the fastest of each counts.
 
     Args:
         steps: 1 ms steps per timing [-].
@@ -40,60 +118,83 @@ def run_benchmark(steps: int = 2000, repeats: int = 3, scene: SceneConfig | None
         seconds per wall second of the control step), the mean active contacts in each timing, and
         the set-up.
     """
-    config = TrialConfig(method="spiral", dr=0.010, theta=math.radians(30.0), scene=scene or SceneConfig())
-
-    def pressed_runner() -> TrialRunner:
-        runner = TrialRunner(config)  # deterministic: every runner reaches the same state
-        while runner.fsm.state == "Approach" and not runner.tick():
-            pass
-        return runner
-
-    # The trajectory once, untimed, recording the torques, so that bare mj_step can replay them.
-    runner = pressed_runner()
-    sim, law, per_tick = runner.sim, runner._law, runner.steps_per_tick
-    pressed = sim.save_state()
-    ticks = max(1, steps // per_tick)
-    n_steps = ticks * per_tick
-    controls: list[np.ndarray] = []
-
-    def recording_law(q: np.ndarray, dq: np.ndarray, out: np.ndarray) -> None:
-        law(q, dq, out)
-        controls.append(out.copy())
-
-    runner._law = recording_law
-    for _ in range(ticks):
-        runner.tick()
-    torques = np.array(controls)
-
-    # Timings interleaved (control, bare, control, ...) so that a change in the machine's load
-    # weighs on both; the fastest of each is kept.
+    rec = _record(steps, scene)
+    n_steps = len(rec.torques)
     control, bare, contact_counts, bare_counts = math.inf, math.inf, [], []
     for _ in range(repeats):
-        runner = pressed_runner()
-        start = time.perf_counter()
-        for _ in range(ticks):
-            if runner.tick():
-                raise RuntimeError(f"the benchmark trial ended early: {runner.reason}")
-            contact_counts.append(runner.sim.n_contacts)
-        control = min(control, (time.perf_counter() - start) / n_steps)
-        state = runner.fsm.state
-        sim.restore_state(pressed)
-        start = time.perf_counter()
-        for k in range(ticks):
-            sim.step_bare(per_tick, torques[k * per_tick : (k + 1) * per_tick])
-            bare_counts.append(sim.n_contacts)
-        bare = min(bare, (time.perf_counter() - start) / n_steps)
+        runner = rec.pressed_runner()
+        elapsed, counts = _time_ticks(runner, rec.ticks)
+        control, state = min(control, elapsed / n_steps), runner.fsm.state
+        contact_counts += counts
+        elapsed, counts = _time_bare(rec)
+        bare = min(bare, elapsed / n_steps)
+        bare_counts += counts
     return {
         "bare_step_us": bare * 1e6,
         "control_step_us": control * 1e6,
         "ratio": control / bare,
-        "rtf": sim.timestep / control,
+        "rtf": rec.runner.sim.timestep / control,
         "contacts_control": sum(contact_counts) / len(contact_counts),
         "contacts_bare": sum(bare_counts) / len(bare_counts),
         "steps": n_steps,
-        "n_segments": config.scene.n_segments,
+        "n_segments": rec.runner.config.scene.n_segments,
         "state_at_end": state,
     }
+
+
+def run_profile(steps: int = 2000, repeats: int = 3, scene: SceneConfig | None = None) -> dict[str, float]:
+    """Where the control step's time goes, per 1 ms step [us], on the benchmark's trajectory.
+
+    - ``profile_bare_step_us``: plain ``mj_step`` replaying the recorded torques;
+    - ``profile_loop_without_law_us``: the trial loop with the law replaced by a replay of its
+      recorded torques (the FSM's share, sensing, logging, the divergence check, ``mj_step``);
+    - ``profile_law_in_loop_us``: the whole control step minus the loop without the law: the law as
+      it costs inside the loop (its caches shared with MuJoCo's);
+    - ``profile_law_alone_us``: the law over the recorded states, alone (warm caches), and its
+      parts ``profile_pinocchio_us`` (:meth:`~peg_search.dynamics.Dynamics.peg_terms`) and
+      ``profile_kernel_us`` (the compiled arithmetic, its call included);
+    - ``profile_fsm_tick_us``: one 50 Hz FSM update (per tick, not per step).
+    """
+    from peg_search._kernel import law_kernel
+
+    rec = _record(steps, scene)
+    n_steps = len(rec.torques)
+    controller = rec.runner.rig.controller
+    dynamics = controller.dynamics
+    best: dict[str, float] = {}
+
+    def keep(name: str, seconds: float, count: int) -> None:
+        best[name] = min(best.get(name, math.inf), seconds / count * 1e6)
+
+    out = np.empty(7)
+    for _ in range(repeats):
+        keep("control", _time_ticks(rec.pressed_runner(), rec.ticks)[0], n_steps)
+        keep("profile_bare_step_us", _time_bare(rec)[0], n_steps)
+        runner = rec.pressed_runner()
+        runner._law = _replaying_law(rec.torques)
+        keep("profile_loop_without_law_us", _time_ticks(runner, rec.ticks)[0], n_steps)
+        start = time.perf_counter()
+        for q, dq in rec.states:
+            controller.write_torque(q, dq, out)
+        keep("profile_law_alone_us", time.perf_counter() - start, n_steps)
+        start = time.perf_counter()
+        for q, dq in rec.states:
+            dynamics.peg_terms(q, dq)
+        keep("profile_pinocchio_us", time.perf_counter() - start, n_steps)
+        q, dq = rec.states[-1]
+        placement, jacobian, nonlinear = dynamics.peg_terms(q, dq)
+        params, work = controller._params, controller._work
+        start = time.perf_counter()
+        for _ in range(n_steps):
+            law_kernel(q, dq, placement, jacobian, nonlinear, params, work, out)
+        keep("profile_kernel_us", time.perf_counter() - start, n_steps)
+        fsm, observation = runner.fsm, runner.sim.observe()
+        start = time.perf_counter()
+        for _ in range(rec.ticks):
+            fsm.update(observation)  # the same instant again: the search's state does not change
+        keep("profile_fsm_tick_us", time.perf_counter() - start, rec.ticks)
+    best["profile_law_in_loop_us"] = best.pop("control") - best["profile_loop_without_law_us"]
+    return best
 
 
 def run_throughput(trials: int = 8, worker_counts: tuple[int, ...] = (1, 2)) -> dict[str, float]:

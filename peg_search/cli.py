@@ -126,14 +126,18 @@ def bench(
     throughput: Annotated[
         bool, typer.Option(help="Also measure sweep throughput (trials/min) with 1 and 2 workers.")
     ] = False,
+    profile: Annotated[bool, typer.Option(help="Also split the control step into its parts.")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print the figures as one JSON line.")] = False,
 ) -> None:
     """Time one 1 ms step: bare mj_step and the full control step, peg sliding on the plate."""
-    from peg_search.bench import run_benchmark, run_throughput
+    from peg_search.bench import run_benchmark, run_profile, run_throughput
     from peg_search.config import SceneConfig
     from peg_search.console import print_benchmark
 
-    figures = run_benchmark(steps=steps, repeats=repeats, scene=SceneConfig(n_segments=segments))
+    scene = SceneConfig(n_segments=segments)
+    figures = run_benchmark(steps=steps, repeats=repeats, scene=scene)
+    if profile:
+        figures |= run_profile(steps=steps, repeats=repeats, scene=scene)
     if throughput:
         figures |= run_throughput()
     if as_json:

@@ -32,14 +32,12 @@ class PegKinematics(NamedTuple):
         rotation_peg_to_world: Rotation matrix of {P} in {W}, shape (3, 3).
         twist_peg_in_world: (v [m/s], omega [rad/s]) of {P}, shape (6,).
         jacobian_peg_in_world: Jacobian of {P}, shape (6, 7) [m/rad, -].
-        nonlinear_torque: C(q, dq) dq + g(q) [N m], shape (7,).
     """
 
     position_peg_in_world: np.ndarray
     rotation_peg_to_world: np.ndarray
     twist_peg_in_world: np.ndarray
     jacobian_peg_in_world: np.ndarray
-    nonlinear_torque: np.ndarray
 
 
 def skew(v: np.ndarray) -> np.ndarray:
@@ -77,16 +75,12 @@ class Dynamics:
         if not model.existFrame(PEG_TIP_FRAME):
             raise PegSearchError(f"Pinocchio model has no frame {PEG_TIP_FRAME!r}")
         self.peg_frame_id = model.getFrameId(PEG_TIP_FRAME)
-        self._jacobian = np.zeros((6, model.nv))
 
     def peg_kinematics(self, q: np.ndarray, dq: np.ndarray) -> PegKinematics:
-        """{P}'s pose, twist and Jacobian, and C dq + g, at (q, dq).
-
-        The same algorithms as :meth:`peg_terms`, with the results copied into a snapshot.
-        """
-        placement, jacobian, nle = self.peg_terms(q, dq)
+        """{P}'s pose, twist and Jacobian at (q, dq), copied into a snapshot (for the 50 Hz FSM)."""
+        placement, jacobian = self._peg_placement_and_jacobian(q)
         return PegKinematics(
-            placement[:3, 3].copy(), placement[:3, :3].copy(), jacobian @ dq, jacobian.copy(), nle.copy()
+            placement.translation.copy(), placement.rotation.copy(), jacobian @ dq, jacobian.copy()
         )
 
     def peg_terms(self, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -96,12 +90,14 @@ class Dynamics:
         for {P}, ``getFrameJacobian`` and ``nonLinearEffects`` (RNEA with zero acceleration), and
         returns arrays that are valid until the next call (C dq + g is Pinocchio's own buffer).
         """
+        placement, jacobian = self._peg_placement_and_jacobian(q)
+        return placement.homogeneous, jacobian, pin.nonLinearEffects(self.model, self.data, q, dq)
+
+    def _peg_placement_and_jacobian(self, q: np.ndarray) -> tuple[pin.SE3, np.ndarray]:
         model, data = self.model, self.data
         pin.computeJointJacobians(model, data, q)
         placement = pin.updateFramePlacement(model, data, self.peg_frame_id)
-        jacobian = pin.getFrameJacobian(model, data, self.peg_frame_id, _WORLD_ALIGNED)
-        nle = pin.nonLinearEffects(model, data, q, dq)
-        return placement.homogeneous, jacobian, nle
+        return placement, pin.getFrameJacobian(model, data, self.peg_frame_id, _WORLD_ALIGNED)
 
     def peg_pose(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Forward kinematics of {P}: (position in {W} [m], rotation {P} to {W})."""

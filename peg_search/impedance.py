@@ -39,10 +39,10 @@ def _frozen_arrays(owner: object, shapes: tuple[tuple[str, tuple[int, ...]], ...
     arrays = []
     for name, shape in shapes:
         value = getattr(owner, name)
-        array = np.array(value, dtype=float)
+        array = np.array(value, float)
         if array.shape != shape:
             raise InvalidParameterError(name, value, f"finite numbers of shape {shape}")
-        array.flags.writeable = False
+        array.setflags(write=False)
         object.__setattr__(owner, name, array)
         arrays.append(array)
     if not np.isfinite(np.concatenate(arrays)).all():

@@ -60,8 +60,12 @@ def test_bad_input_is_one_line_and_exit_code_2(args, needle, capsys):
 
 def test_bench_prints_its_figures_as_json(capsys):
     """The benchmark runs and reports its figures (their values are measured, not asserted)."""
-    assert main(["bench", "--steps", "100", "--repeats", "1", "--json"]) == 0
+    assert main(["bench", "--steps", "100", "--repeats", "1", "--profile", "--json"]) == 0
     figures = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     for key in ("bare_step_us", "control_step_us", "ratio", "rtf", "contacts_control", "contacts_bare"):
         assert figures[key] > 0
     assert figures["contacts_control"] == figures["contacts_bare"]  # the same trajectory
+    parts = ("bare_step", "loop_without_law", "law_alone", "pinocchio", "kernel", "fsm_tick")
+    for part in parts:
+        assert figures[f"profile_{part}_us"] > 0
+    assert figures["profile_pinocchio_us"] < figures["profile_law_alone_us"]  # a part of it

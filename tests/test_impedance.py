@@ -103,7 +103,7 @@ def _reference_torque(controller, q, dq, command):
     q0 = controller.q_null if command.q_null is None else command.q_null
     null = np.eye(7) - np.linalg.pinv(j) @ j
     tau = (
-        kin.nonlinear_torque
+        controller.dynamics.nonlinear_torque(q, dq)
         + j_a.T @ command.wrench_ff_in_world
         + j.T @ wrench
         + null @ (g.null_stiffness * (q0 - q) - g.null_damping * dq)
