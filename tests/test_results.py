@@ -1,0 +1,45 @@
+"""The committed results are what the present code computes.
+
+``docs/results/results.sqlite`` holds the full default sweep behind ``docs/results.md``. A few of
+its rows are recomputed here from their grid configurations and must agree to the last digit, so
+a change that alters what a trial does cannot land without the sweep being rerun.
+"""
+
+from __future__ import annotations
+
+import sqlite3
+from pathlib import Path
+
+import pytest
+
+from peg_search.inputs import sweep_config
+from peg_search.rig import Rig
+from peg_search.sweep import grid
+from peg_search.trial import run_trial
+
+STORE = Path(__file__).resolve().parents[1] / "docs" / "results" / "results.sqlite"
+#: (method, radius index, angle index): the smallest and largest radii, and a short spiral.
+ROWS = [("tilt", 0, 0), ("tilt", 9, 31), ("tilt", 4, 47), ("spiral", 0, 12)]
+
+
+def test_committed_rows_are_what_the_code_computes():
+    if not STORE.exists():
+        pytest.skip("no committed results (an installed package without docs/)")
+    db = sqlite3.connect(f"file:{STORE}?mode=ro", uri=True)
+    config = sweep_config()  # what ``peg-search sweep`` runs by default
+    stored_hash = db.execute("SELECT value FROM meta WHERE key = 'params_hash'").fetchone()[0]
+    assert stored_hash == config.experiment_hash(), "the default sweep's parameters changed"
+    tasks = {(t.method, t.i_r, t.i_theta): t for t in grid(config)}
+    rig = None
+    for key in ROWS:
+        task = tasks[key]
+        rig = rig or Rig.build(task.config.scene, task.config.noise, task.config.seed)  # as a worker
+        result = run_trial(task.config, rig)
+        stored = db.execute(
+            "SELECT outcome, search_time_s, search_length_cm, cycle_time_s, direction_error_deg "
+            "FROM trials WHERE method = ? AND i_r = ? AND i_theta = ?",
+            key,
+        ).fetchone()
+        m = result.metrics
+        now = (result.outcome, m.search_time_s, m.search_length_cm, m.cycle_time_s, m.direction_error_deg)
+        assert now == tuple(stored), key
