@@ -1,7 +1,8 @@
 """The simulator: the only module that writes MuJoCo's MjData.
 
 Each 1 ms step reads the sensors (the :class:`~peg_search.sensing.Observation` of q, dq and
-tau_ext), lets the caller's control law write its joint torques into ``ctrl``, and calls
+tau_ext), lets the caller's control law write its joint torques into a buffer, copies them to
+``ctrl`` and calls
 ``mj_step``. tau_ext is thus the joint-space constraint force of the previous step's solve, as a
 joint torque sensor delivers it one sample late. The law reads only q and dq (read-only views, no
 copies per step); the strategies get whole observations at 50 Hz from :meth:`Simulator.observe`.
@@ -33,7 +34,7 @@ __all__ = ["ContactReport", "ControlLaw", "Simulator"]
 
 #: A 1 kHz control law ``law(q, dq, out)``: from the sensed joint positions q [rad] and velocities
 #: dq [rad/s], shape (7,), write the joint torques [N m] into ``out``, shape (7,). The simulator
-#: hands the law MuJoCo's ``ctrl`` as ``out``, so no torque is copied per step.
+#: hands the law a buffer of its own as ``out`` (never MjData's arrays) and applies it.
 ControlLaw = Callable[[np.ndarray, np.ndarray, np.ndarray], None]
 
 _DIVERGENCE_WARNINGS = (
@@ -103,6 +104,7 @@ class Simulator:
         for view in self._sensed:
             view.flags.writeable = False
         self._ctrl = d.ctrl[:7]
+        self._torque = np.zeros(7)  # the law's output, copied to ctrl each step
         self._state_views = (d.qpos, d.qvel)
         self._warnings = [d.warning[int(w)] for w in _DIVERGENCE_WARNINGS]
         self._reading: Observation | None = None  # the noisy reading of the present instant
@@ -154,19 +156,22 @@ class Simulator:
     def advance(self, law: ControlLaw, n_steps: int = 1) -> None:
         """Advance ``n_steps`` timesteps under ``law`` (no divergence check: see :meth:`check`).
 
-        Each step: the law writes ``ctrl`` from the sensed q and dq, then ``mj_step``. Without noise
-        the law gets live read-only views of q and dq, valid during the call.
+        Each step: the law writes its torque from the sensed q and dq, ``ctrl`` gets it, then
+        ``mj_step``. Without noise the law gets live read-only views of q and dq, valid during the
+        call.
         """
-        m, d, ctrl, step = self.model, self._data, self._ctrl, mujoco.mj_step
+        m, d, ctrl, tau, step = self.model, self._data, self._ctrl, self._torque, mujoco.mj_step
         if self._noisy:
             for _ in range(n_steps):
                 reading = self.observe()
-                law(reading.q, reading.dq, ctrl)
+                law(reading.q, reading.dq, tau)
+                ctrl[:] = tau
                 step(m, d)
             return
         q, dq, _ = self._sensed
         for _ in range(n_steps):
-            law(q, dq, ctrl)
+            law(q, dq, tau)
+            ctrl[:] = tau
             step(m, d)
 
     def read_into(self, q: np.ndarray, dq: np.ndarray, tau_ext: np.ndarray) -> float:
@@ -188,7 +193,7 @@ class Simulator:
         started from, which the step computed. ``rotation`` gets the 9 entries of {P}'s rotation in {W}, row by row.
         """
         d = self._data
-        tau[:] = self._ctrl
+        tau[:] = self._torque
         position[:] = d.site_xpos[self._peg_site]
         rotation[:] = d.site_xmat[self._peg_site]
 
