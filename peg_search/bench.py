@@ -197,16 +197,28 @@ def run_profile(steps: int = 2000, repeats: int = 3, scene: SceneConfig | None =
     return best
 
 
-def run_throughput(trials: int = 8, worker_counts: tuple[int, ...] = (1, 2)) -> dict[str, float]:
+#: Tilt trials last about a tenth of spiral ones: the tilt figures time this many times more trials.
+TILT_TRIALS_FACTOR = 8
+
+
+def run_throughput(
+    trials: int = 8, worker_counts: tuple[int, ...] = (1, 2), time_limit: float = 150.0
+) -> dict[str, float]:
     """Sweep throughput in trials per minute, for tilt and spiral, for each worker count.
 
     Each measurement is a real :func:`~peg_search.sweep.run_sweep` (process start-up, store and logs
-    included) of the same ``trials`` displacements spread over the paper's grid, into a temporary
-    folder.
+    included) of displacements spread over the paper's grid's radii, into a temporary folder:
+    ``trials`` spiral trials, and :data:`TILT_TRIALS_FACTOR` times as many of the far shorter tilt
+    trials, so that start-up and the last trial running alone weigh alike on both.
+
+    Args:
+        trials: Spiral trials per measurement [-].
+        worker_counts: Worker processes of each measurement, the first the reference [-].
+        time_limit: Each trial's time limit [s] (the sweep's default; shorter only for tests).
 
     Returns:
         ``{method}_trials_per_min_{n}w`` for each method and worker count, and the scaling
-        ``{method}_scaling_{n}w`` relative to one worker.
+        ``{method}_scaling_{n}w`` relative to the first worker count.
     """
     import tempfile
     from pathlib import Path
@@ -214,14 +226,18 @@ def run_throughput(trials: int = 8, worker_counts: tuple[int, ...] = (1, 2)) -> 
     from peg_search.sweep import SweepConfig, run_sweep
 
     figures: dict[str, float] = {}
-    for method in ("tilt", "spiral"):
+    for method, n in (("tilt", TILT_TRIALS_FACTOR * trials), ("spiral", trials)):
         for workers in worker_counts:
-            config = SweepConfig(methods=(method,), radii=trials, angles=1, workers=workers)
+            config = SweepConfig(methods=(method,), radii=n, angles=1, workers=workers, time_limit=time_limit)
             with tempfile.TemporaryDirectory() as tmp:
                 start = time.perf_counter()
-                run_sweep(config, Path(tmp) / "sweep").close()
+                store = run_sweep(config, Path(tmp) / "sweep")
                 elapsed = time.perf_counter() - start
-            figures[f"{method}_trials_per_min_{workers}w"] = 60.0 * trials / elapsed
+                done = len(store.rows())
+                store.close()
+            if done != n:
+                raise RuntimeError(f"the throughput sweep stored {done} of {n} {method} trials")
+            figures[f"{method}_trials_per_min_{workers}w"] = 60.0 * n / elapsed
         base = figures[f"{method}_trials_per_min_{worker_counts[0]}w"]
         for workers in worker_counts[1:]:
             figures[f"{method}_scaling_{workers}w"] = figures[f"{method}_trials_per_min_{workers}w"] / base

@@ -121,15 +121,22 @@ def view(
 @app.command()
 def bench(
     steps: Annotated[int, typer.Option(min=20, help="1 ms steps per timing.")] = 2000,
-    repeats: Annotated[int, typer.Option(min=1, help="Timings per kind; the fastest counts.")] = 3,
+    repeats: Annotated[int, typer.Option(min=1, help="Timings per kind; the fastest counts.")] = 5,
     segments: Annotated[int, typer.Option(min=8, help="Boxes in the hole's ring.")] = 32,
     throughput: Annotated[
-        bool, typer.Option(help="Also measure sweep throughput (trials/min) with 1 and 2 workers.")
-    ] = False,
+        bool,
+        typer.Option(help="Also measure sweep throughput (trials/min) with 1 and 2 workers (about 1.5 min)."),
+    ] = True,
+    throughput_trials: Annotated[
+        int, typer.Option(min=1, help="Spiral trials per throughput figure (tilt: 8 times as many).")
+    ] = 8,
     profile: Annotated[bool, typer.Option(help="Also split the control step into its parts.")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print the figures as one JSON line.")] = False,
 ) -> None:
-    """Time one 1 ms step: bare mj_step and the full control step, peg sliding on the plate."""
+    """Time one 1 ms step, bare mj_step and the full control step; then sweep throughput.
+
+    The peg slides pressed on the plate; throughput is measured with 1 and 2 workers.
+    """
     from peg_search.bench import run_benchmark, run_profile, run_throughput
     from peg_search.config import SceneConfig
     from peg_search.console import print_benchmark
@@ -139,7 +146,7 @@ def bench(
     if profile:
         figures |= run_profile(steps=steps, repeats=repeats, scene=scene)
     if throughput:
-        figures |= run_throughput()
+        figures |= run_throughput(trials=throughput_trials)
     if as_json:
         _print_json(figures)
     else:

@@ -60,7 +60,7 @@ def test_bad_input_is_one_line_and_exit_code_2(args, needle, capsys):
 
 def test_bench_prints_its_figures_as_json(capsys):
     """The benchmark runs and reports its figures (their values are measured, not asserted)."""
-    assert main(["bench", "--steps", "100", "--repeats", "1", "--profile", "--json"]) == 0
+    assert main(["bench", "--steps", "100", "--repeats", "1", "--profile", "--no-throughput", "--json"]) == 0
     figures = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     for key in ("bare_step_us", "control_step_us", "ratio", "rtf", "contacts_control", "contacts_bare"):
         assert figures[key] > 0
@@ -69,3 +69,14 @@ def test_bench_prints_its_figures_as_json(capsys):
     for part in parts:
         assert figures[f"profile_{part}_us"] > 0
     assert figures["profile_pinocchio_us"] < figures["profile_law_alone_us"]  # a part of it
+
+
+def test_throughput_runs_real_sweeps_for_each_method_and_worker_count():
+    """Trials per minute from real sweeps (short trials here: a 3 s time limit)."""
+    from peg_search.bench import run_throughput
+
+    figures = run_throughput(trials=2, worker_counts=(1, 2), time_limit=3.0)
+    for method in ("tilt", "spiral"):
+        assert figures[f"{method}_trials_per_min_1w"] > 0 and figures[f"{method}_trials_per_min_2w"] > 0
+        ratio = figures[f"{method}_trials_per_min_2w"] / figures[f"{method}_trials_per_min_1w"]
+        assert figures[f"{method}_scaling_2w"] == ratio
