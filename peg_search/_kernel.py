@@ -1,8 +1,8 @@
 """The impedance law's arithmetic as one compiled kernel (numba), for the 1 kHz loop.
 
 :class:`peg_search.impedance.ImpedanceController` documents the law; this is its arithmetic after
-Pinocchio has computed {P}'s pose, Jacobian and C dq + g. Per-command values are packed once per
-50 Hz command into ``params`` (layout below). ``tests/test_impedance.py`` holds the kernel equal to
+Pinocchio has computed the joint Jacobians, the pose of the peg's joint and C dq + g. Per-command
+values are packed once per 50 Hz command into ``params`` (layout below). ``tests/test_impedance.py`` holds the kernel equal to
 the equation written with plain linear algebra.
 """
 
@@ -15,21 +15,35 @@ import numpy as np
 
 __all__ = ["N_PARAMS", "N_WORK", "law_kernel", "pack_gains", "pack_params"]
 
-# Layout of ``params``: first what each command sets, then the gains block, which many commands
-# share (packed once per gain set and torque limit, :func:`pack_gains`).
+# Layout of ``params``: first what each command sets, then the constant block, which many commands
+# share (packed once per gain set, :func:`pack_gains`): gains, torque limits, and the placement of
+# {P} on the peg's joint (rotation row by row, then translation).
 P_D, TWIST_D, RPY_D, F_FF, M_FF, POINT, Q_NULL = 0, 3, 9, 12, 15, 18, 21
-K_T, D_T, K_R, D_R, MAX_ERR, K_NULL, D_NULL, LIMIT = 28, 31, 34, 37, 40, 41, 42, 43
-N_PARAMS = 50
-#: Scratch entries :func:`law_kernel` needs for a 7-joint arm (63 + joints).
-N_WORK = 70
+K_T, D_T, K_R, D_R, MAX_ERR, K_NULL, D_NULL, LIMIT, FRAME_R, FRAME_P = (
+    28, 31, 34, 37, 40, 41, 42, 43, 50, 59,
+)  # fmt: skip
+N_PARAMS = 62
+#: Scratch entries :func:`law_kernel` needs for a 7-joint arm.
+N_WORK = 124
 
 
 def pack_gains(
     k_t: object, d_t: object, k_r: object, d_r: object, max_error: float, k_null: float, d_null: float,
-    torque_limit: np.ndarray,
+    torque_limit: np.ndarray, frame_rotation: np.ndarray, frame_translation: np.ndarray,
 ) -> np.ndarray:  # fmt: skip
-    """Pack a gain set and the torque limits into the gains block of ``params``."""
-    return np.concatenate([k_t, d_t, k_r, d_r, [max_error, k_null, d_null], torque_limit]).astype(np.float64)
+    """Pack a gain set, the torque limits and {P}'s placement on its joint into the constant block."""
+    return np.concatenate(
+        [
+            k_t,
+            d_t,
+            k_r,
+            d_r,
+            [max_error, k_null, d_null],
+            torque_limit,
+            np.ravel(frame_rotation),
+            frame_translation,
+        ]
+    ).astype(np.float64)
 
 
 def pack_params(
@@ -49,8 +63,9 @@ def _wrap(angle: float) -> float:
 def law_kernel(
     q: np.ndarray,
     dq: np.ndarray,
-    placement: np.ndarray,
-    jacobian: np.ndarray,
+    rotation_joint: np.ndarray,
+    position_joint: np.ndarray,
+    jacobian_world: np.ndarray,
     nonlinear: np.ndarray,
     params: np.ndarray,
     work: np.ndarray,
@@ -58,12 +73,40 @@ def law_kernel(
 ) -> None:  # pragma: no cover - compiled
     """Write tau into ``out`` (see ImpedanceController for the law).
 
-    ``placement`` is {P}'s homogeneous transform in {W} (4 x 4); ``work`` is scratch space of at
-    least :data:`N_WORK` entries, so that the kernel allocates nothing.
+    ``rotation_joint`` and ``position_joint`` are the pose of the peg's joint in {W};
+    ``jacobian_world`` the joints' Jacobian in Pinocchio's WORLD convention (the twist at {W}'s
+    origin, shape (6, nv)); ``work`` scratch space of at least :data:`N_WORK` entries, so that the
+    kernel allocates nothing. {P}'s pose and its Jacobian at {P}'s origin (LOCAL_WORLD_ALIGNED)
+    follow from these:
+
+    .. math::
+
+        R = R_j R_f, \\quad p = R_j p_f + p_j, \\quad
+        J_P = \\begin{bmatrix} J_v - [p]_\\times J_\\omega \\\\ J_\\omega \\end{bmatrix}
     """
     nv = q.shape[0]
-    position = placement[:3, 3]
-    rotation = placement[:3, :3]
+    jacobian = work[70 : 70 + 6 * nv].reshape((6, nv))
+    rotation = work[112:121].reshape((3, 3))
+    position = work[121:124]
+    for i in range(3):
+        s = 0.0
+        for k in range(3):
+            s += rotation_joint[i, k] * params[FRAME_P + k]
+        position[i] = s + position_joint[i]
+        for j in range(3):
+            s = 0.0
+            for k in range(3):
+                s += rotation_joint[i, k] * params[FRAME_R + 3 * k + j]
+            rotation[i, j] = s
+    p0, p1, p2 = position[0], position[1], position[2]
+    for c in range(nv):
+        w0, w1, w2 = jacobian_world[3, c], jacobian_world[4, c], jacobian_world[5, c]
+        jacobian[0, c] = jacobian_world[0, c] - (p1 * w2 - p2 * w1)
+        jacobian[1, c] = jacobian_world[1, c] - (p2 * w0 - p0 * w2)
+        jacobian[2, c] = jacobian_world[2, c] - (p0 * w1 - p1 * w0)
+        jacobian[3, c] = w0
+        jacobian[4, c] = w1
+        jacobian[5, c] = w2
     twist = work[0:6]
     wrench = work[6:12]
     e = work[12:15]

@@ -152,7 +152,7 @@ def run_profile(steps: int = 2000, repeats: int = 3, scene: SceneConfig | None =
       it costs inside the loop (its caches shared with MuJoCo's);
     - ``profile_law_alone_us``: the law over the recorded states, alone (warm caches), and its
       parts ``profile_pinocchio_us`` (:meth:`~peg_search.dynamics.Dynamics.peg_terms`) and
-      ``profile_kernel_us`` (the compiled arithmetic, its call included);
+      ``profile_kernel_us`` (the compiled arithmetic, {P}'s pose and Jacobian included, its call included);
     - ``profile_fsm_tick_us``: one 50 Hz FSM update (per tick, not per step).
     """
     from peg_search._kernel import law_kernel
@@ -182,11 +182,11 @@ def run_profile(steps: int = 2000, repeats: int = 3, scene: SceneConfig | None =
             dynamics.peg_terms(q, dq)
         keep("profile_pinocchio_us", time.perf_counter() - start, n_steps)
         q, dq = rec.states[-1]
-        placement, jacobian, nonlinear = dynamics.peg_terms(q, dq)
+        terms = dynamics.peg_terms(q, dq)
         params, work = controller._params, controller._work
         start = time.perf_counter()
         for _ in range(n_steps):
-            law_kernel(q, dq, placement, jacobian, nonlinear, params, work, out)
+            law_kernel(q, dq, *terms, params, work, out)
         keep("profile_kernel_us", time.perf_counter() - start, n_steps)
         fsm, observation = runner.fsm, runner.sim.observe()
         start = time.perf_counter()

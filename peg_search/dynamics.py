@@ -71,10 +71,19 @@ class Dynamics:
 
     def __init__(self, model: pin.Model) -> None:
         self.model = model
-        self.data = model.createData()
+        self.data = data = model.createData()
         if not model.existFrame(PEG_TIP_FRAME):
             raise PegSearchError(f"Pinocchio model has no frame {PEG_TIP_FRAME!r}")
         self.peg_frame_id = model.getFrameId(PEG_TIP_FRAME)
+        frame = model.frames[self.peg_frame_id]
+        joint = frame.parentJoint
+        if len(model.supports[joint]) != model.njoints:  # every joint moves the peg
+            raise PegSearchError(f"the peg's joint {model.names[joint]!r} is not the end of a serial chain")
+        #: Placement of {P} on the peg's joint: (rotation, translation [m]), constant.
+        self.peg_placement_on_joint = (frame.placement.rotation.copy(), frame.placement.translation.copy())
+        # Live views of Pinocchio's own buffers, filled by each :meth:`peg_terms` (no copies).
+        placement = data.oMi[joint]
+        self._law_views = (placement.rotation, placement.translation, data.J, data.nle)
 
     def peg_kinematics(self, q: np.ndarray, dq: np.ndarray) -> PegKinematics:
         """{P}'s pose, twist and Jacobian at (q, dq), copied into a snapshot (for the 50 Hz FSM)."""
@@ -83,15 +92,22 @@ class Dynamics:
             placement.translation.copy(), placement.rotation.copy(), jacobian @ dq, jacobian.copy()
         )
 
-    def peg_terms(self, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The 1 kHz law's terms: {P}'s pose in {W} (4 x 4 homogeneous), its Jacobian, and C dq + g.
+    def peg_terms(
+        self, q: np.ndarray, dq: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The 1 kHz law's terms, from two Pinocchio calls and without copies.
 
-        Runs ``computeJointJacobians`` (which includes forward kinematics), ``updateFramePlacement``
-        for {P}, ``getFrameJacobian`` and ``nonLinearEffects`` (RNEA with zero acceleration), and
-        returns arrays that are valid until the next call (C dq + g is Pinocchio's own buffer).
+        Runs ``computeJointJacobians`` (forward kinematics and every joint's Jacobian) and
+        ``nonLinearEffects`` (RNEA with zero acceleration), and returns live views of Pinocchio's
+        buffers, valid until the next call: the rotation and position of the peg's joint in {W},
+        the joints' Jacobian in Pinocchio's WORLD convention (the twist at {W}'s origin), and
+        C dq + g [N m]. {P}'s pose is the joint's composed with :attr:`peg_placement_on_joint`; the
+        compiled law does that and the shift of the Jacobian to {P} (:mod:`peg_search._kernel`).
         """
-        placement, jacobian = self._peg_placement_and_jacobian(q)
-        return placement.homogeneous, jacobian, pin.nonLinearEffects(self.model, self.data, q, dq)
+        model, data = self.model, self.data
+        pin.computeJointJacobians(model, data, q)
+        pin.nonLinearEffects(model, data, q, dq)
+        return self._law_views
 
     def _peg_placement_and_jacobian(self, q: np.ndarray) -> tuple[pin.SE3, np.ndarray]:
         model, data = self.model, self.data

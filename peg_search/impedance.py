@@ -205,7 +205,7 @@ class ImpedanceController:
             self._gains_block = pack_gains(
                 g.stiffness_translation, g.damping_translation, g.stiffness_rotation,
                 g.damping_rotation_in_tool, g.max_position_error, g.null_stiffness, g.null_damping,
-                self.torque_limit,
+                self.torque_limit, *self.dynamics.peg_placement_on_joint,
             )  # fmt: skip
         self._command = command
         self._params = pack_params(
@@ -217,13 +217,16 @@ class ImpedanceController:
     def write_torque(self, q: np.ndarray, dq: np.ndarray, out: np.ndarray) -> None:
         """The 1 kHz law under the held command: tau [N m] at (q, dq) into ``out``, saturated.
 
-        A :data:`peg_search.sim.ControlLaw`. Pinocchio gives {P}'s pose, Jacobian and C dq + g; the
-        arithmetic runs in one compiled kernel (:mod:`peg_search._kernel`), with T^-T in closed
+        A :data:`peg_search.sim.ControlLaw`. Pinocchio gives the joints' pose and Jacobian and
+        C dq + g (:meth:`~peg_search.dynamics.Dynamics.peg_terms`); the arithmetic, {P}'s pose and
+        Jacobian included, runs in one compiled kernel (:mod:`peg_search._kernel`), with T^-T in closed
         form and the null-space projection as one Cholesky solve of J J^T.
         ``tests/test_impedance.py`` holds it equal to the equation.
         """
-        placement, jacobian, nonlinear = self._peg_terms(q, dq)
-        law_kernel(q, dq, placement, jacobian, nonlinear, self._params, self._work, out)
+        rotation_joint, position_joint, jacobian_world, nonlinear = self._peg_terms(q, dq)
+        law_kernel(
+            q, dq, rotation_joint, position_joint, jacobian_world, nonlinear, self._params, self._work, out
+        )
 
     def torque(self, q: np.ndarray, dq: np.ndarray, command: Command) -> np.ndarray:
         """The joint torque tau [N m] that ``command`` asks for at (q, dq) (a new array).
