@@ -8,6 +8,7 @@ import pinocchio as pin
 import pytest
 
 from peg_search.dynamics import Dynamics, rim_point_jacobian
+from peg_search.errors import PegSearchError
 from peg_search.frames import ARM_JOINTS, PEG_DOWN_ROTATION, PEG_TIP_FRAME
 from peg_search.rig import Q_HOME
 
@@ -86,3 +87,33 @@ def test_ik_reports_an_unreachable_target(scene):
     dyn = Dynamics(scene.pin_model)
     with pytest.raises(PegSearchError, match="did not converge"):
         dyn.solve_ik(np.array([3.0, 0.0, 0.2]), PEG_DOWN_ROTATION, Q_HOME, max_iterations=50)
+
+
+def test_the_law_terms_give_the_peg_frame_pose_and_jacobian(scene):
+    """The law's live views (joint pose, WORLD joint Jacobians) compose to Pinocchio's {P} frame."""
+    from peg_search.dynamics import skew
+
+    dyn = Dynamics(scene.pin_model)
+    rng = np.random.default_rng(3)
+    for _ in range(10):
+        q, dq = Q_HOME + rng.normal(0, 0.3, 7), rng.normal(0, 0.5, 7)
+        rotation_joint, position_joint, jacobian_world, nle = (a.copy() for a in dyn.peg_terms(q, dq))
+        r_f, p_f = dyn.peg_placement_on_joint
+        position = rotation_joint @ p_f + position_joint
+        jacobian = jacobian_world.copy()
+        jacobian[:3] -= skew(position) @ jacobian_world[3:]
+        kin = dyn.peg_kinematics(q, dq)
+        np.testing.assert_allclose(position, kin.position_peg_in_world, atol=1e-12)
+        np.testing.assert_allclose(rotation_joint @ r_f, kin.rotation_peg_to_world, atol=1e-12)
+        np.testing.assert_allclose(jacobian, kin.jacobian_peg_in_world, atol=1e-12)
+        np.testing.assert_allclose(nle, dyn.nonlinear_torque(q, dq), atol=1e-12)
+
+
+def test_a_peg_frame_off_the_end_of_the_chain_is_refused(scene):
+    model = scene.pin_model.copy()
+    frame_id = model.getFrameId(PEG_TIP_FRAME)
+    frame = model.frames[frame_id]
+    frame.parentJoint = 3  # the law's WORLD Jacobian would include joints that do not move it
+    model.frames[frame_id] = frame
+    with pytest.raises(PegSearchError, match="serial chain"):
+        Dynamics(model)
