@@ -190,7 +190,8 @@ class Simulator:
         """For the log, right after a step: copy its torque and the true pose at its start.
 
         The torque [N m] is the law's; the pose of {P} is MuJoCo's kinematics of the state the step
-        started from, which the step computed. ``rotation`` gets the 9 entries of {P}'s rotation in {W}, row by row.
+        started from, which the step computed. ``rotation`` gets the 9 entries of {P}'s rotation in
+        {W}, row by row.
         """
         d = self._data
         tau[:] = self._torque
