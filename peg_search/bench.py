@@ -10,8 +10,8 @@ the physics state, then times from that state:
   sensing, the 50 Hz FSM's share, the impedance law with Pinocchio, logging, ``mj_step``, with the
   peg in contact: the spiral search, the costliest part of a sweep, sliding pressed on the plate.
 
-:func:`run_profile` splits the control step into its parts on the same trajectory. It prints
-figures; it is never a timed test.
+:func:`run_benchmark` with ``profile`` splits the control step into its parts on the same
+trajectory, in the same repeats. It prints figures; it is never a timed test.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ import numpy as np
 from peg_search.config import SceneConfig
 from peg_search.trial import TrialConfig, TrialRunner
 
-__all__ = ["run_benchmark", "run_profile", "run_throughput"]
+__all__ = ["run_benchmark", "run_throughput"]
 
 
 class _Recording(NamedTuple):
@@ -102,7 +102,9 @@ def _replaying_law(torques: np.ndarray) -> Callable[[np.ndarray, np.ndarray, np.
     return law
 
 
-def run_benchmark(steps: int = 2000, repeats: int = 3, scene: SceneConfig | None = None) -> dict[str, Any]:
+def run_benchmark(
+    steps: int = 2000, repeats: int = 3, scene: SceneConfig | None = None, profile: bool = False
+) -> dict[str, Any]:
     """Time bare and full steps with the peg sliding pressed on the plate.
 
     Timings are interleaved (control, bare, control, ...) so that a change in the machine's load
@@ -112,89 +114,93 @@ def run_benchmark(steps: int = 2000, repeats: int = 3, scene: SceneConfig | None
         steps: 1 ms steps per timing [-].
         repeats: Timings per kind; the fastest is reported [-].
         scene: Scene to time; the default scene if None.
+        profile: Also split the control step into its parts, in the same repeats, per 1 ms step
+            [us]:
+
+            - ``profile_loop_without_law_us``: the trial loop with the law replaced by a replay of
+              its recorded torques (the FSM's share, sensing, logging, the divergence check,
+              ``mj_step``);
+            - ``profile_law_in_loop_us``: the control step minus the loop without the law: the law
+              as it costs inside the loop (its caches shared with MuJoCo's);
+            - ``profile_law_alone_us``: the law over the recorded states, alone (warm caches), and
+              its parts ``profile_pinocchio_us``
+              (:meth:`~peg_search.dynamics.Dynamics.peg_terms`) and ``profile_kernel_us`` (the
+              compiled arithmetic, {P}'s pose and Jacobian included, its call included);
+            - ``profile_fsm_tick_us``: one 50 Hz FSM update (per tick, not per step).
 
     Returns:
         ``bare_step_us``, ``control_step_us``, ``ratio`` (control / bare), ``rtf`` (simulated
-        seconds per wall second of the control step), the mean active contacts in each timing, and
-        the set-up.
+        seconds per wall second of the control step), the mean active contacts in each timing, the
+        set-up, and with ``profile`` the parts above.
     """
     rec = _record(steps, scene)
     n_steps = len(rec.torques)
-    control, bare, contact_counts, bare_counts = math.inf, math.inf, [], []
+    best: dict[str, float] = {}
+
+    def keep(name: str, seconds: float, count: int = n_steps) -> None:
+        best[name] = min(best.get(name, math.inf), seconds / count * 1e6)
+
+    contact_counts: list[int] = []
+    bare_counts: list[int] = []
     for _ in range(repeats):
         runner = rec.pressed_runner()
         elapsed, counts = _time_ticks(runner, rec.ticks)
-        control, state = min(control, elapsed / n_steps), runner.fsm.state
+        keep("control_step_us", elapsed)
+        state = runner.fsm.state
         contact_counts += counts
         elapsed, counts = _time_bare(rec)
-        bare = min(bare, elapsed / n_steps)
+        keep("bare_step_us", elapsed)
         bare_counts += counts
-    return {
-        "bare_step_us": bare * 1e6,
-        "control_step_us": control * 1e6,
+        if profile:
+            _profile_parts(rec, keep)
+    control, bare = best.pop("control_step_us"), best.pop("bare_step_us")
+    figures: dict[str, Any] = {
+        "bare_step_us": bare,
+        "control_step_us": control,
         "ratio": control / bare,
-        "rtf": rec.runner.sim.timestep / control,
+        "rtf": rec.runner.sim.timestep / (control * 1e-6),
         "contacts_control": sum(contact_counts) / len(contact_counts),
         "contacts_bare": sum(bare_counts) / len(bare_counts),
         "steps": n_steps,
         "n_segments": rec.runner.config.scene.n_segments,
         "state_at_end": state,
     }
+    if profile:
+        best["profile_law_in_loop_us"] = control - best["profile_loop_without_law_us"]
+    return figures | best
 
 
-def run_profile(steps: int = 2000, repeats: int = 3, scene: SceneConfig | None = None) -> dict[str, float]:
-    """Where the control step's time goes, per 1 ms step [us], on the benchmark's trajectory.
-
-    - ``profile_bare_step_us``: plain ``mj_step`` replaying the recorded torques;
-    - ``profile_loop_without_law_us``: the trial loop with the law replaced by a replay of its
-      recorded torques (the FSM's share, sensing, logging, the divergence check, ``mj_step``);
-    - ``profile_law_in_loop_us``: the whole control step minus the loop without the law: the law as
-      it costs inside the loop (its caches shared with MuJoCo's);
-    - ``profile_law_alone_us``: the law over the recorded states, alone (warm caches), and its
-      parts ``profile_pinocchio_us`` (:meth:`~peg_search.dynamics.Dynamics.peg_terms`) and
-      ``profile_kernel_us`` (the compiled arithmetic, {P}'s pose and Jacobian included, its call included);
-    - ``profile_fsm_tick_us``: one 50 Hz FSM update (per tick, not per step).
-    """
+def _profile_parts(rec: _Recording, keep: Callable[..., None]) -> None:
+    """One repeat of the profile's timings (see :func:`run_benchmark`), each given to ``keep``."""
     from peg_search._kernel import law_kernel
 
-    rec = _record(steps, scene)
     n_steps = len(rec.torques)
     controller = rec.runner.rig.controller
     dynamics = controller.dynamics
-    best: dict[str, float] = {}
-
-    def keep(name: str, seconds: float, count: int) -> None:
-        best[name] = min(best.get(name, math.inf), seconds / count * 1e6)
-
+    runner = rec.pressed_runner()
+    runner._law = _replaying_law(rec.torques)
+    keep("profile_loop_without_law_us", _time_ticks(runner, rec.ticks)[0])
     out = np.empty(7)
-    for _ in range(repeats):
-        keep("control", _time_ticks(rec.pressed_runner(), rec.ticks)[0], n_steps)
-        keep("profile_bare_step_us", _time_bare(rec)[0], n_steps)
-        runner = rec.pressed_runner()
-        runner._law = _replaying_law(rec.torques)
-        keep("profile_loop_without_law_us", _time_ticks(runner, rec.ticks)[0], n_steps)
-        start = time.perf_counter()
-        for q, dq in rec.states:
-            controller.write_torque(q, dq, out)
-        keep("profile_law_alone_us", time.perf_counter() - start, n_steps)
-        start = time.perf_counter()
-        for q, dq in rec.states:
-            dynamics.peg_terms(q, dq)
-        keep("profile_pinocchio_us", time.perf_counter() - start, n_steps)
-        q, dq = rec.states[-1]
-        terms = dynamics.peg_terms(q, dq)
-        params, work = controller._params, controller._work
-        start = time.perf_counter()
-        for _ in range(n_steps):
-            law_kernel(q, dq, *terms, params, work, out)
-        keep("profile_kernel_us", time.perf_counter() - start, n_steps)
-        fsm, observation = runner.fsm, runner.sim.observe()
-        start = time.perf_counter()
-        for _ in range(rec.ticks):
-            fsm.update(observation)  # the same instant again: the search's state does not change
-        keep("profile_fsm_tick_us", time.perf_counter() - start, rec.ticks)
-    best["profile_law_in_loop_us"] = best.pop("control") - best["profile_loop_without_law_us"]
-    return best
+    start = time.perf_counter()
+    for q, dq in rec.states:
+        controller.write_torque(q, dq, out)
+    keep("profile_law_alone_us", time.perf_counter() - start)
+    start = time.perf_counter()
+    for q, dq in rec.states:
+        dynamics.peg_terms(q, dq)
+    keep("profile_pinocchio_us", time.perf_counter() - start)
+    q, dq = rec.states[-1]
+    terms = dynamics.peg_terms(q, dq)
+    params, work = controller._params, controller._work
+    start = time.perf_counter()
+    for _ in range(n_steps):
+        law_kernel(q, dq, *terms, params, work, out)
+    keep("profile_kernel_us", time.perf_counter() - start)
+    fsm, observation = runner.fsm, runner.sim.observe()
+    start = time.perf_counter()
+    for _ in range(rec.ticks):
+        fsm.update(observation)  # the same instant again: the search's state does not change
+    keep("profile_fsm_tick_us", time.perf_counter() - start, rec.ticks)
 
 
 #: Tilt trials last about a tenth of spiral ones: the tilt figures time this many times more trials.

@@ -137,14 +137,13 @@ def bench(
 
     The peg slides pressed on the plate; throughput is measured with 1 and 2 workers.
     """
-    from peg_search.bench import run_benchmark, run_profile, run_throughput
+    from peg_search.bench import run_benchmark, run_throughput
     from peg_search.config import SceneConfig
     from peg_search.console import print_benchmark
 
-    scene = SceneConfig(n_segments=segments)
-    figures = run_benchmark(steps=steps, repeats=repeats, scene=scene)
-    if profile:
-        figures |= run_profile(steps=steps, repeats=repeats, scene=scene)
+    figures = run_benchmark(
+        steps=steps, repeats=repeats, scene=SceneConfig(n_segments=segments), profile=profile
+    )
     if throughput:
         figures |= run_throughput(trials=throughput_trials)
     if as_json:

@@ -87,7 +87,10 @@ class Dynamics:
 
     def peg_kinematics(self, q: np.ndarray, dq: np.ndarray) -> PegKinematics:
         """{P}'s pose, twist and Jacobian at (q, dq), copied into a snapshot (for the 50 Hz FSM)."""
-        placement, jacobian = self._peg_placement_and_jacobian(q)
+        model, data = self.model, self.data
+        pin.computeJointJacobians(model, data, q)
+        placement = pin.updateFramePlacement(model, data, self.peg_frame_id)
+        jacobian = pin.getFrameJacobian(model, data, self.peg_frame_id, _WORLD_ALIGNED)
         return PegKinematics(
             placement.translation.copy(), placement.rotation.copy(), jacobian @ dq, jacobian.copy()
         )
@@ -108,12 +111,6 @@ class Dynamics:
         pin.computeJointJacobians(model, data, q)
         pin.nonLinearEffects(model, data, q, dq)
         return self._law_views
-
-    def _peg_placement_and_jacobian(self, q: np.ndarray) -> tuple[pin.SE3, np.ndarray]:
-        model, data = self.model, self.data
-        pin.computeJointJacobians(model, data, q)
-        placement = pin.updateFramePlacement(model, data, self.peg_frame_id)
-        return placement, pin.getFrameJacobian(model, data, self.peg_frame_id, _WORLD_ALIGNED)
 
     def peg_pose(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Forward kinematics of {P}: (position in {W} [m], rotation {P} to {W})."""

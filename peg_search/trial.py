@@ -249,9 +249,8 @@ class _Buffers:
 
     def freeze(self, timeline: list[tuple[float, str]]) -> TrialLog:
         n = self.n
-        rpy = np.array([rpy_of(r.reshape(3, 3)) for r in self.rotation[:n]]).reshape(
-            n, 3
-        )  # once, not per step
+        rotations = self.rotation[:n].reshape(n, 3, 3)
+        rpy = np.array([rpy_of(r) for r in rotations]).reshape(n, 3)  # once, not per step
         return TrialLog(
             self.t[:n], self.q[:n], self.dq[:n], self.tau_ext[:n], self.tau[:n], self.position[:n],
             rpy, self.state[:n], self.x_d[:n], self.wrench[:n], self.point[:n], list(timeline),

@@ -65,7 +65,7 @@ def test_bench_prints_its_figures_as_json(capsys):
     for key in ("bare_step_us", "control_step_us", "ratio", "rtf", "contacts_control", "contacts_bare"):
         assert figures[key] > 0
     assert figures["contacts_control"] == figures["contacts_bare"]  # the same trajectory
-    parts = ("bare_step", "loop_without_law", "law_alone", "pinocchio", "kernel", "fsm_tick")
+    parts = ("loop_without_law", "law_alone", "pinocchio", "kernel", "fsm_tick")
     for part in parts:
         assert figures[f"profile_{part}_us"] > 0
     assert figures["profile_pinocchio_us"] < figures["profile_law_alone_us"]  # a part of it
