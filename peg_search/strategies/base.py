@@ -17,6 +17,7 @@ import numpy as np
 from peg_search.control.dynamics import PegKinematics
 from peg_search.control.impedance import Command, ImpedanceGains
 from peg_search.control.sensing import Observation
+from peg_search.shapes import Footprint
 
 __all__ = ["SceneGeometry", "SearchAction", "SearchContext", "SearchStrategy"]
 
@@ -48,6 +49,9 @@ class SearchContext(NamedTuple):
         rpy_d: Orientation to hold, roll-pitch-yaw of {P} in {W} [rad].
         press_force: Downward force held on the plate during the search [N].
         press_gains: Impedance gains for pressing: no vertical stiffness, the force does it.
+        peg_footprint: The peg's nominal cross-section (:mod:`peg_search.shapes`); None: the round
+            peg of ``peg_radius``.
+        hole_footprint: The hole's nominal cross-section; None: the round hole of ``hole_radius``.
     """
 
     p_hole_estimate_in_world: np.ndarray
@@ -57,6 +61,8 @@ class SearchContext(NamedTuple):
     rpy_d: np.ndarray
     press_force: float
     press_gains: ImpedanceGains
+    peg_footprint: Footprint | None = None
+    hole_footprint: Footprint | None = None
 
     def press_at(self, xy_in_world: np.ndarray, velocity_xy: np.ndarray | None = None) -> Command:
         """A command that holds {P} at a horizontal position while pressing down."""

@@ -1,0 +1,62 @@
+"""The peg's cross-section: round, square or rectangular, and the matching hole.
+
+One description serves the model (the peg's collision prism, the hole's walls) and the strategies
+(the support region a push acts on). A footprint is a convex polygon, seen from above in {W}'s
+horizontal axes with the peg at its nominal orientation (pointing down, yaw as held by the
+controller), about the shape's centre, vertices counter-clockwise. The hole's footprint is the
+peg's grown so that the clearance keeps its meaning on each side: hole width minus peg width (for
+the round peg, the diametral clearance).
+
+Frames: vertices in metres, x along {W} x, y along {W} y, origin the centre of the peg's end face
+({P}) or of the hole's top ({H}) respectively.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+__all__ = ["PEG_SHAPES", "Footprint", "footprint"]
+
+#: The peg shapes a scene may hold.
+PEG_SHAPES = ("round", "square", "rect")
+
+
+class Footprint(NamedTuple):
+    """A convex cross-section about its centre.
+
+    Attributes:
+        shape: ``round``, ``square`` or ``rect``.
+        vertices_xy: Counter-clockwise vertices in {W}'s horizontal axes about the centre, shape
+            (n, 2) [m]; for the round peg a regular n-gon on its circle.
+        half_size_xy: Half extents along x and y [m] (the radius twice for the round peg).
+    """
+
+    shape: str
+    vertices_xy: np.ndarray
+    half_size_xy: tuple[float, float]
+
+    def grown(self, clearance: float, sides: int = 48) -> Footprint:
+        """The matching hole's footprint: each width larger by ``clearance`` [m]."""
+        hx, hy = self.half_size_xy
+        return footprint(self.shape, (2.0 * hx + clearance, 2.0 * hy + clearance), sides)
+
+
+def footprint(shape: str, size_xy: tuple[float, float], sides: int = 48) -> Footprint:
+    """The footprint of a shape of full widths ``size_xy`` [m] along {W} x and y.
+
+    Args:
+        shape: One of :data:`PEG_SHAPES`; ``round`` takes the diameter as both widths.
+        size_xy: Full widths (W along x, L along y) [m]; for ``square`` both equal.
+        sides: Vertices of the round shape's polygon [-].
+    """
+    hx, hy = 0.5 * float(size_xy[0]), 0.5 * float(size_xy[1])
+    if shape == "round":
+        angles = 2.0 * math.pi * np.arange(sides) / sides
+        vertices = np.column_stack([np.cos(angles), np.sin(angles)]) * hx
+    else:
+        vertices = np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]])
+    vertices.setflags(write=False)
+    return Footprint(shape, vertices, (hx, hy))
