@@ -27,7 +27,7 @@ PACKAGE = Path(peg_search.__file__).parent
 ALLOWED = {
     "__future__", "abc", "collections", "collections.abc", "dataclasses", "enum", "functools", "math", "typing", "numpy", "pinocchio",
     "peg_search.validation", "peg_search.control.dynamics", "peg_search.frames", "peg_search.errors", "peg_search.control.impedance",
-    "peg_search.control.sensing", "peg_search.strategies", "peg_search.strategies.base",
+    "peg_search.control.sensing", "peg_search.strategies", "peg_search.strategies.base", "peg_search.shapes",
     "importlib.metadata", "warnings",  # the registry's plugin loading
 }  # fmt: skip
 
@@ -55,6 +55,7 @@ def test_decision_code_cannot_import_the_simulator():
         "control/impedance.py",
         "control/sensing.py",
         "frames.py",
+        "shapes.py",
         "validation.py",
     ):
         imports = _imports(PACKAGE / name)

@@ -146,8 +146,9 @@ class Simulator:
         self._sensed = (d.qpos[:7], d.qvel[:7], d.qfrc_constraint[:7])
         for view in self._sensed:
             view.flags.writeable = False
+        # The law writes its torque straight into ctrl (MuJoCo clamps to ctrlrange internally and
+        # never writes ctrl back), so it is also the logged torque of the last step.
         self._ctrl = d.ctrl[:7]
-        self._torque = np.zeros(7)  # the law's output, copied to ctrl each step
         self._state_views = (d.qpos, d.qvel)
         self._warnings = [d.warning[int(w)] for w in _DIVERGENCE_WARNINGS]
         self._reading: Observation | None = None  # the noisy or piped reading of the present instant
@@ -260,25 +261,23 @@ class Simulator:
     def advance(self, law: ControlLaw, n_steps: int = 1) -> None:
         """Advance ``n_steps`` timesteps under ``law`` (no divergence check: see :meth:`check`).
 
-        Each step: the law writes its torque from the sensed q and dq, ``ctrl`` gets it, then
+        Each step: the law writes its torque from the sensed q and dq into ``ctrl``, then
         ``mj_step``. Without noise the law gets live read-only views of q and dq, valid during the
         call.
         """
-        m, d, ctrl, tau, step = self.model, self._data, self._ctrl, self._torque, mujoco.mj_step
+        m, d, ctrl, step = self.model, self._data, self._ctrl, mujoco.mj_step
         piped = self._piped
         if piped or self._noisy:
             for _ in range(n_steps):
                 reading = self.observe()
-                law(reading.q, reading.dq, tau)
-                ctrl[:] = tau
+                law(reading.q, reading.dq, ctrl)
                 step(m, d)
                 if piped:  # the new instant's true reading into the ring
                     self._sample()
             return
         q, dq, _ = self._sensed
         for _ in range(n_steps):
-            law(q, dq, tau)
-            ctrl[:] = tau
+            law(q, dq, ctrl)
             step(m, d)
 
     def read_into(self, q: np.ndarray, dq: np.ndarray, tau_ext: np.ndarray) -> float:
@@ -301,7 +300,7 @@ class Simulator:
         {W}, row by row.
         """
         d = self._data
-        tau[:] = self._torque
+        tau[:] = self._ctrl
         position[:] = d.site_xpos[self._peg_site]
         rotation[:] = d.site_xmat[self._peg_site]
 
