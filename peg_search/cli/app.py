@@ -414,6 +414,14 @@ def sweep(
     robot: RobotOption = "iiwa14",
     backend: BackendOption = "local",
     address: AddressOption = None,
+    video_every: Annotated[
+        int | None,
+        typer.Option(
+            "--video-every",
+            help="Render a video of every N-th trial (grid order, from the first) into OUT/videos from its "
+            "log once the trials are done; those trials keep their logs under --no-logs too.",
+        ),
+    ] = None,
     strategy_options: dict[str, Any] | None = None,
     condition_options: dict[str, Any] | None = None,
 ) -> None:
@@ -422,20 +430,24 @@ def sweep(
     from peg_search.experiment.report import markdown, write_table_i
     from peg_search.experiment.sweep import run_sweep
     from peg_search.viz.console import SweepProgress, print_table_i
+    from peg_search.viz.video import render_sweep_videos
 
     config = sweep_config(
         methods=methods, radii=radii, angles=angles, dr_min_mm=dr_min, dr_max_mm=dr_max, workers=workers,
         time_limit_s=time_limit, clearance_mm=clearance, logs=logs, q_noise=q_noise, dq_noise=dq_noise,
         tau_noise=tau_noise, strategy_options=strategy_options, condition_options=condition_options,
-        robot=robot,
+        robot=robot, video_every=video_every,
     )  # fmt: skip
     with SweepProgress(console) as progress, _resumable(out):
         store = run_sweep(
             config, out, on_result=progress.result, on_start=progress.start, backend=backend, address=address
         )
+        videos = render_sweep_videos(config, store, on_video=lambda path: console.print(f"video: {path}"))
     summaries, md, csv_path = write_table_i(store)
     print_table_i(console, summaries, markdown(summaries))
     console.print(f"results: {out / 'results.sqlite'}; Table I: {md}, {csv_path}")
+    if videos:
+        console.print(f"videos: {len(videos)} in {out / 'videos'}")
 
 
 @strategy_command
@@ -526,11 +538,17 @@ def plot(
     folders: Annotated[
         list[Path], typer.Argument(help="A trial folder, several trial folders, or a sweep folder.")
     ],
+    panels: Annotated[
+        int, typer.Option(help="A trial with a belief: most panels of its evolution (evenly chosen updates).")
+    ] = 12,
 ) -> None:
     """Figures from saved results (never runs a simulation) into FOLDER/figures as PNG and PDF."""
+    from peg_search.cli.flags import checked
+    from peg_search.validation import Bound
     from peg_search.viz.plotting import plot_folder
 
-    for path in plot_folder(folders):
+    panels = checked("--panels", panels, Bound(low=1, integer=True))
+    for path in plot_folder(folders, belief_panels=panels):
         console.print(str(path))
 
 

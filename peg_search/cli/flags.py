@@ -101,6 +101,7 @@ FLAGS: tuple[Flag, ...] = (
     Flag("--workers", SweepConfig, "workers"),
     Flag("--time-limit", SweepConfig, "time_limit", 1.0, "s"),
     Flag("--seed", SweepConfig, "seed"),
+    Flag("--video-every", SweepConfig, "video_every"),
 )
 
 
@@ -373,6 +374,7 @@ def sweep_config(
     strategy_options: Mapping[str, Any] | None = None,
     condition_options: Mapping[str, Any] | None = None,
     robot: str = DEFAULT_ROBOT,
+    video_every: int | None = None,
 ) -> SweepConfig:
     """A :class:`SweepConfig` from the ``peg-search sweep`` flags.
 
@@ -393,6 +395,7 @@ def sweep_config(
         condition_options: ``--preset`` and the reality conditions' flags by flag
             (:func:`conditions_from_flags`); absent or None: the preset's value.
         robot: ``--robot``, a name in :data:`peg_search.sim.robots.ROBOTS`.
+        video_every: ``--video-every`` (None: no videos).
 
     Raises:
         InvalidParameterError: A value is out of range; the message names the flag.
@@ -404,7 +407,7 @@ def sweep_config(
     conditions_given = _with_noise(condition_options, q_noise, dq_noise, tau_noise)
     given = {"--robot": robot, "--methods": methods, "--radii": radii, "--angles": angles, "--dr-min": dr_min_mm,
              "--dr-max": dr_max_mm, "--workers": workers, "--time-limit": time_limit_s,
-             "--clearance": clearance_mm, **conditions_given, **options}  # fmt: skip
+             "--clearance": clearance_mm, "--video-every": video_every, **conditions_given, **options}  # fmt: skip
 
     def make() -> SweepConfig:
         for name in names:
@@ -415,7 +418,7 @@ def sweep_config(
             scene=SceneConfig(clearance=clearance_mm * 1e-3, robot=robot, **_friction(friction)),
             time_limit=time_limit_s,
             workers=workers if workers is not None else (os.cpu_count() or 1), logs=logs,
-            noise=noise, conditions=conditions,
+            noise=noise, conditions=conditions, video_every=video_every,
             strategies=_strategy_configs(tuple(dict.fromkeys(names)), options),
         )  # fmt: skip
 

@@ -5,9 +5,10 @@
   format that any language reads. Only the sweep's main process writes it. The store keeps the
   sweep's parameters and their hash: trials of other parameters are refused, so a folder always
   holds one experiment. The table's columns derive from :class:`TrialRow`'s fields.
-- A trial's folder: ``trial.json`` (parameters, the result's summary, versions) and ``log.npz``
-  (the time series), written atomically (into ``NAME.partial``, renamed into place) by
-  :func:`save_trial` and read back by :func:`load_trial`.
+- A trial's folder: ``trial.json`` (parameters, the result's summary, versions), ``log.npz``
+  (the time series) and, when the strategy keeps a belief, ``belief.npz`` (:class:`BeliefLog`),
+  written atomically (into ``NAME.partial``, renamed into place) by :func:`save_trial` and read
+  back by :func:`load_trial`.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ import typing
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
@@ -36,10 +37,12 @@ if TYPE_CHECKING:
     from peg_search.sim.config import SceneConfig
 
 __all__ = [
+    "BELIEF_FILE",
     "COLUMNS",
     "DATABASE",
     "LOG_FILE",
     "META_FILE",
+    "BeliefLog",
     "ResultsStore",
     "SavedTrial",
     "StoreError",
@@ -52,6 +55,7 @@ __all__ = [
     "trial_files",
     "trial_summary",
     "versions",
+    "video_file",
     "write_files",
 ]
 
@@ -61,6 +65,8 @@ DATABASE = "results.sqlite"
 META_FILE = "trial.json"
 #: A trial folder's time series.
 LOG_FILE = "log.npz"
+#: A trial folder's belief over the hole's position, when its strategy keeps one.
+BELIEF_FILE = "belief.npz"
 
 #: A trial folder's files, by name, as bytes (what a worker without a shared filesystem returns).
 TrialFiles = dict[str, bytes]
@@ -68,6 +74,56 @@ TrialFiles = dict[str, bytes]
 
 class StoreError(PegSearchError, ValueError):
     """A results folder or a trial folder cannot be used (unreadable, or holds another experiment)."""
+
+
+class BeliefLog(NamedTuple):
+    """A strategy's belief b(h) over a trial: every update, as :data:`BELIEF_FILE` keeps it.
+
+    Each hypothesis set (the belief's grid; a re-approach that drops b begins a new one) is kept
+    once, and each update's weights as float32.
+
+    Attributes:
+        time: When each update took effect, on the log's clock [s], (u,).
+        grid: The hypothesis set each update weighs, an index into ``points_xy_in_world`` [-], (u,).
+        points_xy_in_world: The hypothesis sets, hole centres in {W}'s xy [m], each (n_g, 2).
+        weights: b after each update, normalised [-], float32, each as long as its set.
+    """
+
+    time: np.ndarray
+    grid: np.ndarray
+    points_xy_in_world: tuple[np.ndarray, ...]
+    weights: tuple[np.ndarray, ...]
+
+    def index_at(self, time: float) -> int | None:
+        """The update in force at ``time`` [s] (the last at or before it, to 1 ns); None before the first."""
+        k = int(np.searchsorted(self.time, time + 1e-9, side="right")) - 1
+        return None if k < 0 else k
+
+    def points_of(self, k: int) -> np.ndarray:
+        """The hypotheses of update ``k`` [m], (n, 2)."""
+        return self.points_xy_in_world[int(self.grid[k])]
+
+    def to_bytes(self) -> bytes:
+        """:data:`BELIEF_FILE`'s bytes: each set's points once, the weights of every update in a row."""
+        buffer = io.BytesIO()
+        np.savez_compressed(
+            buffer,
+            time=np.asarray(self.time, dtype=np.float64),
+            grid=np.asarray(self.grid, dtype=np.int64),
+            grid_sizes=np.array([len(p) for p in self.points_xy_in_world], dtype=np.int64),
+            points_xy_in_world=np.concatenate(self.points_xy_in_world).astype(np.float64),
+            weights=np.concatenate(self.weights).astype(np.float32),
+        )
+        return buffer.getvalue()
+
+    @classmethod
+    def from_bytes(cls, data: bytes) -> BeliefLog:
+        """A belief read back from :meth:`to_bytes`'s bytes."""
+        with np.load(io.BytesIO(data)) as f:
+            time, grid, sizes = f["time"], f["grid"], f["grid_sizes"]
+            points = tuple(np.split(f["points_xy_in_world"], np.cumsum(sizes)[:-1]))
+            weights = tuple(np.split(f["weights"], np.cumsum(sizes[grid])[:-1]))
+        return cls(time, grid, points, weights)
 
 
 def _vector(name: str) -> Any:
@@ -315,6 +371,11 @@ def log_folder(directory: Path, method: str, i_r: int, i_theta: int) -> Path:
     return directory / "logs" / method / f"r{i_r:02d}_t{i_theta:02d}"
 
 
+def video_file(directory: Path, method: str, i_r: int, i_theta: int) -> Path:
+    """Where a sweep renders a trial's video (``--video-every``), under the sweep's folder ``directory``."""
+    return directory / "videos" / method / f"r{i_r:02d}_t{i_theta:02d}.mp4"
+
+
 def state_names() -> tuple[str, ...]:
     """Every state name, in a fixed order: a trial's log stores a state as its index here (and the names).
 
@@ -345,15 +406,23 @@ def versions() -> dict[str, str]:
 
 
 def trial_files(result: TrialResult, config: TrialConfig) -> TrialFiles:
-    """A trial folder's files as bytes: :data:`META_FILE` (parameters, summary, versions), :data:`LOG_FILE`."""
-    arrays = {name: value for name, value in result.log._asdict().items() if name != "timeline"}
+    """A trial folder's files as bytes: :data:`META_FILE`, :data:`LOG_FILE`, and :data:`BELIEF_FILE`.
+
+    :data:`META_FILE` holds the parameters, the summary and the versions; :data:`BELIEF_FILE` is
+    written only when the log holds a belief.
+    """
+    log = result.log
+    arrays = {name: value for name, value in log._asdict().items() if name not in ("timeline", "belief")}
     buffer = io.BytesIO()
     np.savez_compressed(buffer, state_names=np.array(state_names()), **arrays)
     meta = {"config": config.to_dict(), "result": trial_summary(result), "versions": versions()}
-    return {
+    files = {
         LOG_FILE: buffer.getvalue(),
         META_FILE: (json.dumps(meta, indent=2, default=float) + "\n").encode(),
     }
+    if log.belief is not None:
+        files[BELIEF_FILE] = log.belief.to_bytes()
+    return files
 
 
 def write_files(files: TrialFiles, directory: Path) -> Path:
@@ -384,6 +453,7 @@ class SavedTrial:
         versions: Versions of what produced it.
         log: The time series by name (:class:`~peg_search.experiment.trial.TrialLog`'s fields with
             their units, and ``state_names``).
+        belief: The strategy's belief over the trial, or None (its strategy keeps none).
     """
 
     folder: Path
@@ -391,6 +461,7 @@ class SavedTrial:
     result: dict[str, Any]
     versions: dict[str, str]
     log: dict[str, np.ndarray]
+    belief: BeliefLog | None = None
 
     @property
     def hole(self) -> np.ndarray:
@@ -448,7 +519,8 @@ class SavedTrial:
         meta = json.loads(files[META_FILE])
         with np.load(io.BytesIO(files[LOG_FILE])) as log:
             arrays = {k: log[k] for k in log.files}
-        return cls(folder, meta["config"], meta["result"], meta.get("versions", {}), arrays)
+        belief = BeliefLog.from_bytes(files[BELIEF_FILE]) if BELIEF_FILE in files else None
+        return cls(folder, meta["config"], meta["result"], meta.get("versions", {}), arrays, belief)
 
 
 def load_trial(folder: Path) -> SavedTrial:
@@ -456,8 +528,9 @@ def load_trial(folder: Path) -> SavedTrial:
     if not (folder / META_FILE).is_file() or not (folder / LOG_FILE).is_file():
         raise StoreError(f"{folder} is not a trial folder ({META_FILE} and {LOG_FILE} expected)")
     try:
+        names = (META_FILE, LOG_FILE, BELIEF_FILE)
         return SavedTrial.from_files(
-            {name: (folder / name).read_bytes() for name in (META_FILE, LOG_FILE)}, folder
+            {name: (folder / name).read_bytes() for name in names if (folder / name).is_file()}, folder
         )
     except (OSError, ValueError, KeyError, TypeError) as exc:  # bad JSON, a damaged npz, a missing key
         raise StoreError(f"{folder} holds an unreadable trial: {type(exc).__name__}: {exc}") from None

@@ -36,7 +36,7 @@ from peg_search.sim.robots import DEFAULT_ROBOT, joint_friction, robot_named
 from peg_search.strategies import STRATEGIES
 from peg_search.validation import BOUND_KEY, Bound, bounded, validate, validate_for_scene
 
-__all__ = ["SweepConfig", "grid", "run_sweep"]
+__all__ = ["SweepConfig", "grid", "run_sweep", "video_keys"]
 
 
 @dataclass(frozen=True)
@@ -60,6 +60,10 @@ class SweepConfig:
         workers: Worker processes [-].
         logs: Whether each trial's log is written beside the store.
         conditions: Reality conditions of every trial; the default is the ideal world.
+        video_every: Render a video of every this many-th trial of the grid, in :func:`grid`'s
+            order (the first, the (N+1)-th, ...; :func:`video_keys`), from its log once the sweep's
+            trials are done (:func:`peg_search.viz.video.render_sweep_videos`); those trials keep
+            their logs without ``logs`` too. None renders none [-].
     """
 
     methods: tuple[str, ...] = ("tilt", "spiral")
@@ -78,6 +82,7 @@ class SweepConfig:
     )
     logs: bool = True
     conditions: Conditions = field(default_factory=Conditions)
+    video_every: int | None = bounded(None, low=1, integer=True, optional=True)
 
     def __post_init__(self) -> None:
         known = ", ".join(sorted(STRATEGIES))
@@ -103,13 +108,13 @@ class SweepConfig:
         joint_friction(robot_named(self.scene.robot), self.conditions.world.joint_friction, WorldConditions)
 
     def experiment(self) -> dict[str, Any]:
-        """What defines the trials' results (not the methods, workers or logs), as JSON values.
+        """What defines the trials' results (not the methods, workers, logs or videos), as JSON values.
 
         Ideal ``conditions`` are left out, so that sweeps stored before conditions existed keep
         their hash.
         """
         d = dataclasses.asdict(self)
-        for key in ("methods", "workers", "logs"):
+        for key in ("methods", "workers", "logs", "video_every"):
             d.pop(key)
         if d["scene"]["robot"] == DEFAULT_ROBOT:
             # The robot field came after the committed sweeps; with its default it is left out,
@@ -144,6 +149,18 @@ def grid(config: SweepConfig) -> Iterator[SweepTask]:
                 yield SweepTask(method, i_r, i_theta, trial, params_hash)
 
 
+def video_keys(config: SweepConfig) -> list[tuple[str, int, int]]:
+    """The keys (method, i_r, i_theta) of the trials whose videos the sweep renders, in grid order.
+
+    Every ``config.video_every``-th trial of :func:`grid`, from the first; none without it. The
+    whole grid counts, so a resumed sweep picks the same trials.
+    """
+    every = config.video_every
+    if every is None:
+        return []
+    return [task.key for k, task in enumerate(grid(config)) if k % every == 0]
+
+
 def run_sweep(
     config: SweepConfig,
     directory: Path,
@@ -171,8 +188,11 @@ def run_sweep(
     store = ResultsStore(directory)
     store.claim(config.experiment(), config.experiment_hash())
     done = store.done()
+    filmed = set(video_keys(config))
     tasks = [
-        t._replace(log_dir=str(log_folder(store.directory, *t.key)) if config.logs else None)
+        t._replace(
+            log_dir=str(log_folder(store.directory, *t.key)) if config.logs or t.key in filmed else None
+        )
         for t in grid(config)
         if t.key not in done
     ]

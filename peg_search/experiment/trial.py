@@ -23,11 +23,12 @@ from peg_search.errors import DivergenceError, GeometryError, UnknownNameError
 from peg_search.experiment.conditions import Conditions
 from peg_search.experiment.metrics import Metrics, compute_metrics
 from peg_search.experiment.rig import START_HEIGHT, Rig
-from peg_search.experiment.storage import state_names, trial_summary
+from peg_search.experiment.storage import BeliefLog, state_names, trial_summary
 from peg_search.sim.config import SceneConfig, WorldConditions
 from peg_search.sim.robots import joint_friction, robot_named
 from peg_search.sim.simulator import ControlLaw, Simulator
 from peg_search.strategies import STRATEGIES, PluginError, make_strategy
+from peg_search.strategies.base import BeliefSnapshot
 from peg_search.validation import Bound, bounded, validate, validate_for_scene
 
 __all__ = [
@@ -137,6 +138,7 @@ class TrialLog(NamedTuple):
         wrench_ff_in_world: Commanded feed-forward wrench [N, N m], (n, 6).
         point_ff_in_peg: Commanded point {a} in {P} [m], (n, 3).
         timeline: (time [s], state name) at each state entry.
+        belief: The strategy's belief after each of its updates, or None (a strategy without one).
     """
 
     t: np.ndarray
@@ -151,6 +153,7 @@ class TrialLog(NamedTuple):
     wrench_ff_in_world: np.ndarray
     point_ff_in_peg: np.ndarray
     timeline: list[tuple[float, str]]
+    belief: BeliefLog | None = None
 
 
 class TrialResult(NamedTuple):
@@ -223,14 +226,52 @@ class _Buffers:
         self.point[i] = cmd.point_ff_in_peg
         self.n += 1
 
-    def freeze(self, timeline: list[tuple[float, str]]) -> TrialLog:
+    def freeze(self, timeline: list[tuple[float, str]], belief: BeliefLog | None) -> TrialLog:
         n = self.n
         rotations = self.rotation[:n].reshape(n, 3, 3)
         rpy = np.array([rpy_of(r) for r in rotations]).reshape(n, 3)  # once, not per step
         return TrialLog(
             self.t[:n], self.q[:n], self.dq[:n], self.tau_ext[:n], self.tau[:n], self.position[:n],
-            rpy, self.state[:n], self.x_d[:n], self.wrench[:n], self.point[:n], list(timeline),
+            rpy, self.state[:n], self.x_d[:n], self.wrench[:n], self.point[:n], list(timeline), belief,
         )  # fmt: skip
+
+
+class _BeliefRecorder:
+    """The strategy's belief at each change of its revision: each hypothesis set once, weights as float32."""
+
+    def __init__(self) -> None:
+        self.revision: int | None = None
+        self.times: list[float] = []
+        self.grids: list[int] = []
+        self.points: list[np.ndarray] = []
+        self.weights: list[np.ndarray] = []
+
+    def add(self, time: float, snapshot: BeliefSnapshot) -> None:
+        """Keep ``snapshot`` as in force from ``time`` [s], unless its revision is the one kept last."""
+        if snapshot.revision == self.revision:
+            return
+        self.revision = snapshot.revision
+        points = snapshot.points_xy_in_world
+        grid = next(
+            (g for g, p in enumerate(self.points) if p.shape == points.shape and np.array_equal(p, points)),
+            None,
+        )
+        if grid is None:
+            grid = len(self.points)
+            self.points.append(np.array(points, dtype=np.float64))
+        self.times.append(time)
+        self.grids.append(grid)
+        self.weights.append(np.array(snapshot.weights, dtype=np.float32))
+
+    def freeze(self) -> BeliefLog | None:
+        if not self.times:
+            return None
+        return BeliefLog(
+            np.array(self.times),
+            np.array(self.grids, dtype=np.int64),
+            tuple(self.points),
+            tuple(self.weights),
+        )
 
 
 class TrialRunner:
@@ -267,6 +308,7 @@ class TrialRunner:
         self.buffers = _Buffers(self.n_ticks * self.steps_per_tick // config.log_every + 2)
         self._step = 0
         self._ticks = 0
+        self._beliefs = _BeliefRecorder()
         self.outcome: Outcome | None = None
         self.reason = ""
 
@@ -296,6 +338,9 @@ class TrialRunner:
         self._ticks += 1
         try:
             command = fsm.update(sim.observe())
+            belief = self.strategy.belief_snapshot()  # once a tick, not per 1 ms step; kept when changed
+            if belief is not None:
+                self._beliefs.add(sim.time, belief)
             if fsm.done:
                 if fsm.state == State.FINISH:
                     self._end(*self._verify_insertion(fsm.reason))
@@ -349,7 +394,7 @@ class TrialRunner:
     def result(self) -> TrialResult:
         """The result so far (call after :attr:`done`)."""
         config, sim = self.config, self.sim
-        log = self.buffers.freeze(self.fsm.timeline)
+        log = self.buffers.freeze(self.fsm.timeline, self._beliefs.freeze())
         e_hat = self.strategy.estimate()
         metrics = compute_metrics(
             log.t, log.position_peg_in_world, log.timeline, sim.time, self.e_true, e_hat

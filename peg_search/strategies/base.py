@@ -19,7 +19,7 @@ from peg_search.control.impedance import Command, ImpedanceGains
 from peg_search.control.sensing import Observation
 from peg_search.shapes import Footprint
 
-__all__ = ["SceneGeometry", "SearchAction", "SearchContext", "SearchStrategy"]
+__all__ = ["BeliefSnapshot", "SceneGeometry", "SearchAction", "SearchContext", "SearchStrategy"]
 
 
 class SceneGeometry(Protocol):
@@ -93,6 +93,21 @@ class SearchAction(NamedTuple):
     failure: str | None = None
 
 
+class BeliefSnapshot(NamedTuple):
+    """A strategy's belief b(h) over the hole's position at one moment, for the trial's log.
+
+    Attributes:
+        revision: Counts the belief's changes; the same number while b is unchanged [-].
+        points_xy_in_world: The hypotheses h, hole centres in {W}'s horizontal plane [m], (n, 2),
+            read-only.
+        weights: b(h), normalised to sum 1 [-], (n,), read-only.
+    """
+
+    revision: int
+    points_xy_in_world: np.ndarray
+    weights: np.ndarray
+
+
 class SearchStrategy(ABC):
     """A search strategy: started once per trial, then stepped at the FSM's rate.
 
@@ -113,4 +128,13 @@ class SearchStrategy(ABC):
 
     def estimate(self) -> np.ndarray | None:
         """The estimated displacement e_hat of the hole from the peg [m], if the strategy makes one."""
+        return None
+
+    def belief_snapshot(self) -> BeliefSnapshot | None:
+        """The belief b(h) now, if the strategy keeps one (None otherwise).
+
+        Called by the trial's runner after every 50 Hz tick, to log b whenever its ``revision``
+        changes, so a call while b is unchanged must be cheap and must not alter what the
+        strategy decides.
+        """
         return None

@@ -23,7 +23,7 @@ import numpy as np
 from peg_search.control.dynamics import PegKinematics
 from peg_search.control.impedance import Command, ImpedanceGains
 from peg_search.control.sensing import Observation
-from peg_search.strategies.base import SearchAction, SearchContext, SearchStrategy
+from peg_search.strategies.base import BeliefSnapshot, SearchAction, SearchContext, SearchStrategy
 from peg_search.strategies.belief_model import (
     GridBelief,
     MoveObservation,
@@ -210,6 +210,8 @@ class BeliefSearch(SearchStrategy):
         self.config = config or BeliefConfig()
         self.belief: GridBelief | None = None
         self.attempts = 0
+        self._snapshot: BeliefSnapshot | None = None
+        self._snapshot_of: np.ndarray | None = None  # the log-weights ``_snapshot`` was taken of
 
     # --- the interface --------------------------------------------------------------------------
 
@@ -254,6 +256,24 @@ class BeliefSearch(SearchStrategy):
         if self._mode is None or self.belief is None or not self.belief.observations:
             return None
         return np.asarray(self._mode - self._start_xy)
+
+    def belief_snapshot(self) -> BeliefSnapshot | None:
+        """The belief on its grid, for the log: a new snapshot after each update, the same one until the next.
+
+        :meth:`GridBelief.update` replaces the log-weights with a new array, so an unchanged b is
+        one identity check; a snapshot reads b and changes nothing.
+        """
+        belief = self.belief
+        if belief is None:
+            return None
+        if self._snapshot is not None and self._snapshot_of is belief.log_weight:
+            return self._snapshot
+        points = belief.points_xy_in_world.view()
+        weights = belief.weights()
+        points.flags.writeable = weights.flags.writeable = False
+        revision = 0 if self._snapshot is None else self._snapshot.revision + 1
+        self._snapshot, self._snapshot_of = BeliefSnapshot(revision, points, weights), belief.log_weight
+        return self._snapshot
 
     def step(self, time: float, observation: Observation, kinematics: PegKinematics) -> SearchAction:
         """Run the push, settle or Move in progress; decide the next when it ends."""

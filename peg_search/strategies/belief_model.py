@@ -370,7 +370,7 @@ class GridBelief:
         self.log_weight = np.zeros(int(keep.sum()))
 
     def update(self, observation: Observation) -> None:
-        """Bayes' rule with one observation."""
+        """Bayes' rule with one observation; ``log_weight`` becomes a new array (never written in place)."""
         self.observations.append(observation)
         self.log_weight = np.maximum(
             self.log_weight + observation.log_likelihood(self.points_xy_in_world, self.step), _LOG_FLOOR

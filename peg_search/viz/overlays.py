@@ -10,13 +10,15 @@ serve videos and the interactive viewer (its ``user_scn``). The default layers
 - the commanded feed-forward force on the rim: a red dot at its point {a} and a red arrow along the
   force, just outside the rim so the peg does not hide it; a press at the centre is named in the
   caption only;
-- the strategy's estimated direction, an orange arrow along e_hat beside p_hat, once it had one.
+- the strategy's estimated direction, an orange arrow along e_hat beside p_hat, once it had one;
+- the strategy's belief b(h) over the hole's centre, when its log holds one (``belief.npz``): the
+  update in force at the frame's instant as a heat map of flat cells on the plate
+  (:func:`belief_layer`).
 
 :func:`tilt_axis_layer` adds, for the close-up, the plate's normal through {P} and the peg axis with
-its tilt exaggerated. A later belief heat map is one more layer of this kind; none exists yet.
-:func:`caption` writes text onto a frame with PIL, and :func:`top_view_inset` a small top view of the
-plate (the same rings, the peg, the push point, the estimate) that stays readable where the 3-D
-overlays are small.
+its tilt exaggerated. :func:`caption` writes text onto a frame with PIL, and :func:`top_view_inset`
+a small top view of the plate (the belief, the same rings, the peg, the push point, the estimate)
+that stays readable where the 3-D overlays are small or the peg hides the plate.
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from peg_search.viz.replay import FrameSample, ReplayTrack
+from peg_search.viz.replay import HEAT_FLOOR, FrameSample, HeatMap, ReplayTrack
 
 __all__ = [
     "DEFAULT_LAYERS",
@@ -37,6 +39,7 @@ __all__ = [
     "Layer",
     "OverlayStyle",
     "add_layers",
+    "belief_layer",
     "caption",
     "direction_layer",
     "force_layer",
@@ -68,9 +71,9 @@ class OverlayStyle:
         lift: Height of the rings above the plate, so they are not inside it [m].
         rim_gap: Gap between the force arrow and the peg's wall [m].
         direction_length: Length of the estimated direction's arrow [m].
-        min_force: Smaller forces get no arrow [N].
-        rim_fraction: A point farther than this fraction of the radius from the axis is "on the
-            rim" and gets an arrow [-].
+        heat_colormap: Matplotlib colour map of the belief's heat map, from its floor to its peak.
+        heat_alpha: Opacity of the heat map's emptiest and fullest drawn cells [-].
+        heat_cells: Most cells of the heat map on the plate; a broad belief is drawn coarser [-].
     """
 
     estimate: RGBA = (0.15, 0.45, 1.0, 1.0)
@@ -84,8 +87,9 @@ class OverlayStyle:
     lift: float = 0.0002
     rim_gap: float = 0.0012
     direction_length: float = 0.012
-    min_force: float = 0.5
-    rim_fraction: float = 0.5
+    heat_colormap: str = "inferno"
+    heat_alpha: tuple[float, float] = (0.3, 0.9)
+    heat_cells: int = 1500
 
 
 #: The style every overlay uses.
@@ -142,12 +146,43 @@ def holes_layer(scene: mujoco.MjvScene, track: ReplayTrack, sample: FrameSample)
 
 def on_rim(track: ReplayTrack, sample: FrameSample) -> bool:
     """Whether the commanded point {a} is on the rim rather than near the peg's axis."""
-    offset = (sample.point_ff_in_world - sample.position_peg_in_world)[:2]
-    return bool(np.linalg.norm(offset) >= STYLE.rim_fraction * track.scene.peg_radius)
+    return bool(track.on_rim[sample.index])
 
 
 def _pushes_rim(track: ReplayTrack, sample: FrameSample) -> bool:
-    return on_rim(track, sample) and float(np.linalg.norm(sample.force_ff_in_world)) >= STYLE.min_force
+    return bool(track.pushing_rim[sample.index])
+
+
+def _heat_colours(level: np.ndarray) -> np.ndarray:
+    """RGBA [0..1] of heat-map cells from their :attr:`~peg_search.viz.replay.HeatMap.level` [-], (m,) -> (m, 4)."""
+    from matplotlib import colormaps
+
+    low, high = STYLE.heat_alpha
+    span = (level - HEAT_FLOOR) / (1.0 - HEAT_FLOOR)
+    colours = np.asarray(colormaps[STYLE.heat_colormap](0.2 + 0.65 * span))
+    colours[:, 3] = low + (high - low) * span
+    return colours
+
+
+def belief_layer(scene: mujoco.MjvScene, track: ReplayTrack, sample: FrameSample) -> None:
+    """The belief in force at the frame's instant: a flat cell on the plate per heat-map cell.
+
+    Colour and opacity grow with the cell's density over the densest cell's (peak-normalised); cells
+    below :data:`~peg_search.viz.replay.HEAT_FLOOR` of it are not drawn.
+    """
+    found = track.belief_heat(sample.time, STYLE.heat_cells)
+    if found is None:
+        return
+    centres, level = found[1].cells()
+    half = 0.5 * found[1].cell
+    z = track.position_hole_in_world[2] + 0.5 * STYLE.lift
+    for (x, y), rgba in zip(centres, _heat_colours(level), strict=True):
+        geom = _geom(scene, mujoco.mjtGeom.mjGEOM_BOX, tuple(rgba))
+        if geom is None:
+            return
+        geom.size[:] = (half, half, 0.1 * STYLE.lift)
+        geom.pos[:] = (x, y, z)
+        geom.emission = 0.3
 
 
 def force_layer(scene: mujoco.MjvScene, track: ReplayTrack, sample: FrameSample) -> None:
@@ -204,7 +239,7 @@ def tilt_axis_layer(exaggeration: float, length: float = 0.05) -> Layer:
 
 
 #: The overlays of every view.
-DEFAULT_LAYERS: tuple[Layer, ...] = (holes_layer, force_layer, direction_layer)
+DEFAULT_LAYERS: tuple[Layer, ...] = (holes_layer, force_layer, direction_layer, belief_layer)
 
 
 def add_layers(
@@ -264,6 +299,20 @@ def _chord(
     return foot + half * normal, foot - half * normal
 
 
+def _heat_pixels(image: np.ndarray, heat: HeatMap, xy_in_world: np.ndarray) -> np.ndarray:
+    """``image`` (h, w, 3) with the heat map blended over it, the pixels at ``xy_in_world`` [m], (h, w, 2)."""
+    index = np.floor((xy_in_world - heat.origin_xy_in_world) / heat.cell).astype(np.int64)
+    inside = np.all((index >= 0) & (index < np.array(heat.density.shape)), axis=2)
+    level = np.zeros(image.shape[:2])
+    level[inside] = heat.level[index[inside][:, 0], index[inside][:, 1]]
+    drawn = level >= HEAT_FLOOR
+    colours = _heat_colours(level[drawn])
+    out = image.astype(np.float64)
+    alpha = colours[:, 3:]
+    out[drawn] = (1.0 - alpha) * out[drawn] + alpha * 255.0 * colours[:, :3]
+    return np.asarray(np.round(out), dtype=np.uint8)
+
+
 def top_view_inset(
     frame: np.ndarray,
     track: ReplayTrack,
@@ -273,7 +322,10 @@ def top_view_inset(
     azimuth: float,
     half_width: float = 0.022,
 ) -> np.ndarray:
-    """A 2-D top view of the plate drawn on the frame: the rings, the peg, the push, the estimate.
+    """A 2-D top view of the plate drawn on the frame: the belief, the rings, the peg, the pushes, the estimate.
+
+    The belief (when the log holds one) is the heat map of :func:`belief_layer` with a black cross
+    on its densest cell; earlier pushes on the rim are small red rings, the one in progress a dot.
 
     The black line is the chord where the peg's and the hole's circles cross, the axis the peg
     tilts about when a push lands over the hole (from the true hole: an explanation, not what the
@@ -292,13 +344,19 @@ def top_view_inset(
     """
     from PIL import Image, ImageDraw, ImageFont
 
-    inset = Image.new("RGB", (side, side), (235, 238, 242))  # drawn apart: nothing spills out of it
-    draw = ImageDraw.Draw(inset)
     x0, y0 = 0, 0
     scale = 0.5 * side / half_width  # [px/m]
     a = math.radians(azimuth)
     right, up = np.array([math.sin(a), -math.cos(a)]), np.array([math.cos(a), math.sin(a)])
     middle = 0.5 * (track.position_estimate_in_world[:2] + track.position_hole_in_world[:2])
+    background = np.full((side, side, 3), (235, 238, 242), dtype=np.uint8)
+    found = track.belief_heat(sample.time, STYLE.heat_cells)
+    if found is not None:  # each pixel takes the colour of the heat-map cell under its centre
+        u = (np.arange(side) + 0.5 - 0.5 * side) / scale
+        xy = middle + u[None, :, None] * right - u[:, None, None] * up  # rows go down the image
+        background = _heat_pixels(background, found[1], xy)
+    inset = Image.fromarray(background)  # drawn apart: nothing spills out of it
+    draw = ImageDraw.Draw(inset)
 
     def px(xy: np.ndarray) -> tuple[float, float]:
         d = np.asarray(xy)[:2] - middle
@@ -309,6 +367,12 @@ def top_view_inset(
         r = scale * radius
         draw.ellipse((cx - r, cy - r, cx + r, cy + r), outline=colour, width=width)
 
+    if found is not None:  # b's densest cell: a small black cross
+        heat = found[1]
+        densest = np.unravel_index(int(np.argmax(heat.density)), heat.density.shape)
+        mx, my = px(heat.origin_xy_in_world + (np.array(densest) + 0.5) * heat.cell)
+        draw.line((mx - 4, my, mx + 4, my), fill=(0, 0, 0), width=1)
+        draw.line((mx, my - 4, mx, my + 4), fill=(0, 0, 0), width=1)
     circle(track.position_hole_in_world, track.scene.hole_radius, _rgb(STYLE.hole))
     circle(track.position_estimate_in_world, track.scene.hole_radius, _rgb(STYLE.estimate))
     circle(sample.position_peg_in_world, track.scene.peg_radius, (90, 90, 90), 1)
@@ -323,6 +387,10 @@ def top_view_inset(
         draw.line((px(start), px(end)), fill=_rgb(STYLE.direction), width=3)
         ex, ey = px(end)
         draw.ellipse((ex - 4, ey - 4, ex + 4, ey + 4), fill=_rgb(STYLE.direction))
+    for time, point in zip(*track.rim_pushes(), strict=True):  # the pushes so far, small
+        if time < sample.time:
+            cx, cy = px(point)
+            draw.ellipse((cx - 2, cy - 2, cx + 2, cy + 2), outline=_rgb(STYLE.force))
     if _pushes_rim(track, sample):
         cx, cy = px(sample.point_ff_in_world)
         r = max(3.0, 0.35 * float(np.linalg.norm(sample.force_ff_in_world)))

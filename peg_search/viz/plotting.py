@@ -4,7 +4,8 @@ Nothing here runs a simulation. Figures go to ``DIR/figures/`` as PNG and PDF, w
 labels with units, and legends.
 
 - trial: the paper's Fig. 8, a top view of {P}'s path with the start, the hole and the estimated
-  direction, and a timeline of the FSM state, {P}'s height, the tilt angle and |tau_ext|;
+  direction, and a timeline of the FSM state, {P}'s height, the tilt angle and |tau_ext|; when the
+  strategy kept a belief (``belief.npz``), its evolution as small multiples;
 - two trials: their paths side by side on the same axes scale;
 - sweep: polar maps over (dr, theta) of the outcome and of T_s per method, distributions of T_s,
   l_s and epsilon, and Table I as a figure.
@@ -21,9 +22,11 @@ import matplotlib.ticker
 
 matplotlib.use("Agg")
 import itertools
+import math
 
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
@@ -34,6 +37,7 @@ from peg_search.strategies import STRATEGIES
 __all__ = [
     "PlotError",
     "SavedTrial",
+    "figure_belief",
     "figure_study",
     "figure_sweep_distributions",
     "figure_sweep_polar",
@@ -153,11 +157,107 @@ def figure_timeline(trial: SavedTrial) -> Figure:
     return fig
 
 
-def plot_trial(trial: SavedTrial, directory: Path) -> list[Path]:
-    """The top view and the timeline of one trial, saved."""
-    return _save(figure_top_view(trial), directory, "trial_top_view") + _save(
+#: The lowest level of b / max b the belief figure tells apart (its colour scale's low end) [-].
+BELIEF_LEVEL_FLOOR = 1e-4
+#: States after which a belief update is the search's first (b_0), not an observation's.
+_BEFORE_SEARCH = ("Approach", "Reset")
+
+
+def figure_belief(trial: SavedTrial, panels: int = 12) -> Figure:
+    """The belief's evolution over a trial as small multiples, one panel per update.
+
+    With more updates than ``panels``, that many evenly spread ones (the first and the last among
+    them). Each panel shows b on its grid over its densest cell (the belief's own hypotheses, each
+    a square of the grid's step), the peg centre's path and the pushes on the rim up to the
+    update, the estimate p_hat (the start) and, as the truth the robot never sees, the true hole.
+
+    Raises:
+        PlotError: The trial's folder holds no belief.
+    """
+    from peg_search.viz.replay import ReplayTrack, heat_map, point_spacing
+
+    belief = trial.belief
+    if belief is None:
+        raise PlotError(
+            f"{trial.folder} holds no belief (its strategy, {trial.result['method']}, keeps none)"
+        )
+    track = ReplayTrack.from_saved(trial)
+    count = len(belief.time)
+    chosen = np.unique(np.round(np.linspace(0, count - 1, min(panels, count))).astype(int))
+    rows = math.ceil(len(chosen) / 4)
+    columns = math.ceil(len(chosen) / rows)
+    fig, axes = plt.subplots(rows, columns, figsize=(3.2 * columns + 1.0, 3.5 * rows + 0.6), squeeze=False,
+                             sharex=True, sharey=True, layout="constrained")  # fmt: skip
+    scene = track.scene
+    start = trial.start_xy
+    hole = trial.e_true * 1e3
+    path = (track.position_peg_in_world[:, :2] - start) * 1e3
+    push_times, push_points = track.rim_pushes()
+    pushes = (push_points - start) * 1e3
+    limit = (scene.hole_radius + scene.peg_radius) * 1e3 + 1.0
+    image = None
+    for ax, k in zip(axes.flat, chosen, strict=False):
+        time = float(belief.time[k])
+        points = belief.points_of(k)
+        step = point_spacing(points)
+        heat = heat_map(points, belief.weights[k], step, points.min(axis=0) - 0.5 * step)
+        x0, x1, y0, y1 = heat.extent
+        extent = ((x0 - start[0]) * 1e3, (x1 - start[0]) * 1e3, (y0 - start[1]) * 1e3, (y1 - start[1]) * 1e3)
+        level = np.ma.masked_where(heat.density.T <= 0.0, heat.level.T)
+        image = ax.imshow(level, origin="lower", extent=extent, cmap="inferno", interpolation="nearest",
+                          norm=LogNorm(vmin=BELIEF_LEVEL_FLOOR, vmax=1.0))  # fmt: skip
+        weights = np.sort(belief.weights[k].astype(np.float64))[::-1]
+        inside = int(np.searchsorted(np.cumsum(weights), 0.9)) + 1  # hypotheses of the 90 % region
+        threshold = float(weights[min(inside, len(weights)) - 1]) / float(weights[0])
+        if threshold < 1.0:
+            ax.contour(level.filled(0.0), levels=[threshold], extent=extent, origin="lower", colors="w",
+                       linewidths=0.8)  # fmt: skip
+        densest = points[int(np.argmax(belief.weights[k]))]
+        ax.plot(*((densest - start) * 1e3), "x", color="w", ms=6, mew=1.5)
+        ax.add_patch(
+            Circle((0.0, 0.0), scene.hole_radius * 1e3, fill=False, color="#2962ff", ls="--", lw=1.0)
+        )
+        ax.add_patch(Circle(tuple(hole), scene.hole_radius * 1e3, fill=False, color="#00c853", lw=1.4))
+        ax.plot(*hole, "+", color="#00c853", ms=9, mew=1.5)
+        sofar = track.t <= time
+        ax.plot(path[sofar, 0], path[sofar, 1], color="#4fc3f7", lw=1.0)
+        done = push_times <= time
+        ax.scatter(pushes[done, 0], pushes[done, 1], s=22, facecolors="none", edgecolors="#ff1744", lw=1.2)
+        before = track.state[track.index_at(time - 1e-3)]
+        what = "b_0, the search starts" if before in _BEFORE_SEARCH else f"after {before}"
+        area = inside * step * step * 1e6
+        area_text = f"{area:.2g}" if area < 10.0 else f"{area:.0f}"
+        ax.set_title(
+            f"t = {time:.2f} s: update {k + 1}/{count}, {what}\n90 % of b in {area_text} mm^2", fontsize=9
+        )
+        ax.set_xlim(-limit, limit)
+        ax.set_ylim(-limit, limit)
+        ax.set_aspect("equal")
+    for ax in axes.flat[len(chosen) :]:
+        ax.axis("off")
+    for ax in axes[-1]:
+        ax.set_xlabel("x - x_start [mm]")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("y - y_start [mm]")
+    if image is not None:
+        fig.colorbar(image, ax=axes, shrink=0.7, label="b(h) / max b (each panel; log scale)")
+    fig.suptitle(
+        f"{trial.label}: the belief b over the hole's centre, {count} updates ({trial.result['outcome']})\n"
+        "white: b's densest hypothesis (x) and its 90 % region; blue dashed: p_hat (start); cyan: the peg "
+        "centre's path;\nred rings: pushes on the rim; green: the true hole (truth, never seen by the robot)",
+        fontsize=9,
+    )
+    return fig
+
+
+def plot_trial(trial: SavedTrial, directory: Path, belief_panels: int = 12) -> list[Path]:
+    """The top view and the timeline of one trial, and its belief's evolution when it has one, saved."""
+    paths = _save(figure_top_view(trial), directory, "trial_top_view") + _save(
         figure_timeline(trial), directory, "trial_timeline"
     )
+    if trial.belief is not None:
+        paths += _save(figure_belief(trial, belief_panels), directory, "trial_belief")
+    return paths
 
 
 def figure_trials_compared(trials: Sequence[SavedTrial]) -> Figure:
@@ -323,8 +423,13 @@ def plot_study(directory: Path, out: Path) -> list[Path]:
     return _save(figure_study(table), out, "study")
 
 
-def plot_folder(folders: Sequence[Path]) -> list[Path]:
-    """Plot what each folder holds: one trial, several trials, one sweep or one study."""
+def plot_folder(folders: Sequence[Path], belief_panels: int = 12) -> list[Path]:
+    """Plot what each folder holds: one trial, several trials, one sweep or one study.
+
+    Args:
+        folders: The folders.
+        belief_panels: Most panels of a trial's belief figure [-].
+    """
     if not folders:
         raise PlotError("give a trial folder, several trial folders, a sweep folder or a study folder")
     if len(folders) == 1 and (folders[0] / "study.json").is_file():
@@ -333,8 +438,8 @@ def plot_folder(folders: Sequence[Path]) -> list[Path]:
         return plot_sweep(folders[0], folders[0] / "figures")
     trials = [load_trial(f) for f in folders]
     if len(trials) == 1:
-        return plot_trial(trials[0], folders[0] / "figures")
+        return plot_trial(trials[0], folders[0] / "figures", belief_panels)
     paths = plot_trials(trials, folders[0] / "figures")
     for trial in trials:
-        paths += plot_trial(trial, trial.folder / "figures")
+        paths += plot_trial(trial, trial.folder / "figures", belief_panels)
     return paths

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
@@ -27,13 +27,13 @@ import mujoco
 import numpy as np
 
 from peg_search.errors import InvalidParameterError, PegSearchError
-from peg_search.experiment.storage import trial_files
+from peg_search.experiment.storage import ResultsStore, trial_files, video_file
+from peg_search.experiment.sweep import SweepConfig, video_keys
 from peg_search.experiment.trial import TrialConfig, TrialResult, run_trial
 from peg_search.sim.model import load_scene
 from peg_search.sim.simulator import Replay
 from peg_search.viz.overlays import (
     DEFAULT_LAYERS,
-    STYLE,
     Layer,
     add_layers,
     caption,
@@ -42,7 +42,7 @@ from peg_search.viz.overlays import (
     top_view_inset,
 )
 from peg_search.viz.plotting import SavedTrial, load_trial
-from peg_search.viz.replay import FrameSample, ReplayTrack
+from peg_search.viz.replay import MIN_PUSH_FORCE, FrameSample, ReplayTrack
 
 __all__ = [
     "TrialPictures",
@@ -50,6 +50,7 @@ __all__ = [
     "VideoOptions",
     "VideoStats",
     "record_trial",
+    "render_sweep_videos",
     "replay_still",
     "replay_video",
     "write_video",
@@ -243,7 +244,7 @@ class TrialPictures:
         size = max(10, min(18, height // 32))
         force = float(np.linalg.norm(sample.force_ff_in_world))
         where = "rim" if on_rim(track, sample) else "centre"
-        push = f"push {force:4.1f} N at the {where}" if force >= STYLE.min_force else "no push"
+        push = f"push {force:4.1f} N at the {where}" if force >= MIN_PUSH_FORCE else "no push"
         image = caption(
             image,
             [
@@ -257,14 +258,25 @@ class TrialPictures:
         image = top_view_inset(image, track, sample, (panel - side - 8, top), side, self._azimuth)
         legend = [
             "blue: estimate p_hat (start)   green: true hole",
-            "red: push on the rim   orange: estimated e   black: chord",
+            "red: push on the rim (rings: earlier)   orange: estimated e   black: chord",
         ]
+
         image = caption(image, legend, where=(0, height - 2 * (size + 4) - 6), size=size, width=panel)
         closeup = [
-            "close-up along the tilt axis",
+            "close-up along the tilt axis" + self._belief_text(sample),
             f"white: plate normal, orange: peg axis, tilt exaggerated x{options.exaggeration:g}",
         ]
         return sample, caption(image, closeup, where=(panel, height - 2 * (size + 4) - 6), size=size)
+
+    def _belief_text(self, sample: FrameSample) -> str:
+        """What the heat map shows at the frame's instant, or nothing without a belief."""
+        belief, found = self.track.belief, self.track.belief_heat(sample.time)
+        if belief is None:
+            return ""
+        if found is None:
+            return "   heat: belief b (none yet)"
+        k = found[0]
+        return f"   heat: belief b, update {k + 1} of {len(belief.time)} (from {belief.time[k]:.2f} s)"
 
     def frames(self) -> Iterator[tuple[FrameSample, np.ndarray]]:
         """Every frame of the video, in order: (the logged row shown, the image)."""
@@ -338,6 +350,46 @@ def replay_still(run_dir: Path, time: float, path: Path, options: VideoOptions |
     except (OSError, ValueError) as exc:
         raise VideoError(f"could not write {path}: {exc}") from None
     return sample
+
+
+def render_sweep_videos(
+    config: SweepConfig,
+    store: ResultsStore,
+    options: VideoOptions | None = None,
+    on_video: Callable[[Path], None] | None = None,
+) -> list[Path]:
+    """Render the videos of a sweep's chosen trials (``config.video_every``) from their logs.
+
+    Called once the sweep's trials are done, in this process, so that it slows none of them. Each
+    video goes to :func:`~peg_search.experiment.storage.video_file` (written as ``NAME.partial.mp4``,
+    renamed into place); one already there is kept, so a rerun renders only what is missing. A
+    chosen trial without a log folder (stored with ``--no-logs`` before videos were asked for) has
+    none.
+
+    Args:
+        config: The sweep (:func:`~peg_search.experiment.sweep.video_keys` chooses the trials).
+        store: Its store, open.
+        options: How the videos are made (the defaults of :class:`VideoOptions` if None).
+        on_video: Called with each video's path once it is written.
+
+    Returns:
+        The chosen trials' videos, in grid order, written now or before.
+    """
+    rows = {row.key: row for row in store.trials()}
+    paths = []
+    for key in video_keys(config):
+        path = video_file(store.directory, *key)
+        row = rows.get(key)
+        if not path.is_file():
+            if row is None or row.log_dir is None or not Path(row.log_dir).is_dir():
+                continue
+            partial = path.with_name(f"{path.stem}.partial{path.suffix}")
+            write_video(load_trial(Path(row.log_dir)), partial, options)
+            partial.replace(path)
+            if on_video is not None:
+                on_video(path)
+        paths.append(path)
+    return paths
 
 
 def record_trial(
