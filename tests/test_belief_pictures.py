@@ -75,7 +75,7 @@ def test_a_strategy_without_a_belief_writes_no_belief_file():
 def test_the_heat_map_is_the_logged_belief_in_force_drawn_from_the_log_alone(belief_run, monkeypatch):
     import peg_search.experiment.trial as trial
     import peg_search.sim.simulator as simulator
-    from peg_search.viz.overlays import belief_layer
+    from peg_search.viz.overlays import STYLE, belief_layer
 
     def refuse(*args, **kwargs):
         raise AssertionError("the heat map must come from the log alone")
@@ -90,8 +90,8 @@ def test_the_heat_map_is_the_logged_belief_in_force_drawn_from_the_log_alone(bel
     for k, (start, end) in enumerate(zip(belief.time, ends, strict=True)):
         for instant in (start, 0.5 * (start + end)):
             assert track.belief_heat(float(instant))[0] == k
-    prior_cell = track.belief_heat(float(belief.time[0]))[1].cell
-    k, heat = track.belief_heat(track.duration)
+    prior_cell = track.belief_heat(float(belief.time[0]), STYLE.heat_cells)[1].cell
+    k, heat = track.belief_heat(track.duration, STYLE.heat_cells)  # as the layer draws it
     points, weights = belief.points_of(k), belief.weights[k]
     step = point_spacing(points)
     assert math.isclose(heat.cell, step) and prior_cell > 1.5 * step  # concentrated: the grid itself

@@ -105,8 +105,10 @@ def test_a_trial_folder_reads_back_what_was_written(tmp_path, fake_result):
     assert saved.result["e_estimate_mm"] == [-4.7, -4.6] and saved.result["timeline"][1] == [0.01, "Tilt"]
     assert saved.config == json.loads(json.dumps(config.to_dict()))
     assert set(saved.versions) >= {"peg_search", "mujoco", "pinocchio", "numpy", "python"}
-    for name in TrialLog._fields[:-1]:
-        np.testing.assert_array_equal(saved.log[name], getattr(result.log, name))
+    for name in TrialLog._fields:
+        if name not in ("timeline", "belief"):  # the timeline is in trial.json, a belief in belief.npz
+            np.testing.assert_array_equal(saved.log[name], getattr(result.log, name))
+    assert saved.belief is None  # a strategy without a belief: no belief.npz
     assert tuple(saved.log["state_names"]) == state_names()
     np.testing.assert_allclose(saved.e_true, result.e_true_mm * 1e-3)
     np.testing.assert_allclose(saved.start_xy, np.array(config.scene.hole_position[:2]) - saved.e_true)

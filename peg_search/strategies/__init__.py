@@ -9,7 +9,13 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from peg_search.strategies.base import SceneGeometry, SearchAction, SearchContext, SearchStrategy
+from peg_search.strategies.base import (
+    BeliefSnapshot,
+    SceneGeometry,
+    SearchAction,
+    SearchContext,
+    SearchStrategy,
+)
 from peg_search.strategies.belief import MOVE as BELIEF_MOVE
 from peg_search.strategies.belief import PROBE, SETTLE, BeliefConfig, BeliefSearch
 from peg_search.strategies.blind import BlindPathSearch
@@ -31,6 +37,7 @@ __all__ = [
     "STRATEGIES",
     "BeliefConfig",
     "BeliefSearch",
+    "BeliefSnapshot",
     "BlindPathSearch",
     "LissajousConfig",
     "LissajousSearch",

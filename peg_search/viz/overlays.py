@@ -73,7 +73,8 @@ class OverlayStyle:
         direction_length: Length of the estimated direction's arrow [m].
         heat_colormap: Matplotlib colour map of the belief's heat map, from its floor to its peak.
         heat_alpha: Opacity of the heat map's emptiest and fullest drawn cells [-].
-        heat_cells: Most cells of the heat map on the plate; a broad belief is drawn coarser [-].
+        heat_cells: Most cells of the heat map on the plate; a broad belief is drawn coarser (each
+            cell is a geom: 950 of them cost 0.55 s a frame on a software renderer) [-].
     """
 
     estimate: RGBA = (0.15, 0.45, 1.0, 1.0)
@@ -89,11 +90,13 @@ class OverlayStyle:
     direction_length: float = 0.012
     heat_colormap: str = "inferno"
     heat_alpha: tuple[float, float] = (0.3, 0.9)
-    heat_cells: int = 1500
+    heat_cells: int = 400
 
 
 #: The style every overlay uses.
 STYLE = OverlayStyle()
+#: Most cells of the top view's heat map: pixels, not geoms, so the belief's own grid [-].
+INSET_HEAT_CELLS = 1_000_000
 _IDENTITY = np.eye(3).ravel()
 
 
@@ -350,7 +353,7 @@ def top_view_inset(
     right, up = np.array([math.sin(a), -math.cos(a)]), np.array([math.cos(a), math.sin(a)])
     middle = 0.5 * (track.position_estimate_in_world[:2] + track.position_hole_in_world[:2])
     background = np.full((side, side, 3), (235, 238, 242), dtype=np.uint8)
-    found = track.belief_heat(sample.time, STYLE.heat_cells)
+    found = track.belief_heat(sample.time, INSET_HEAT_CELLS)
     if found is not None:  # each pixel takes the colour of the heat-map cell under its centre
         u = (np.arange(side) + 0.5 - 0.5 * side) / scale
         xy = middle + u[None, :, None] * right - u[:, None, None] * up  # rows go down the image

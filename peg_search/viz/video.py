@@ -270,12 +270,12 @@ class TrialPictures:
 
     def _belief_text(self, sample: FrameSample) -> str:
         """What the heat map shows at the frame's instant, or nothing without a belief."""
-        belief, found = self.track.belief, self.track.belief_heat(sample.time)
+        belief = self.track.belief
         if belief is None:
             return ""
-        if found is None:
+        k = belief.index_at(sample.time)
+        if k is None:
             return "   heat: belief b (none yet)"
-        k = found[0]
         return f"   heat: belief b, update {k + 1} of {len(belief.time)} (from {belief.time[k]:.2f} s)"
 
     def frames(self) -> Iterator[tuple[FrameSample, np.ndarray]]:
