@@ -13,6 +13,12 @@ from peg_search.control.fsm import PRESS_GAINS
 from peg_search.sim.config import SceneConfig
 from peg_search.sim.robots import ROBOTS
 
+#: The scenes the contact facts must hold in: each robot's round peg, and the 20 mm square peg.
+SQUARE = SceneConfig(peg_shape="square", peg_size=0.020)
+SCENES = [pytest.param(SceneConfig(robot=r), id=r) for r in sorted(ROBOTS)] + [
+    pytest.param(SQUARE, id="square")
+]
+
 
 def _wrench_at_peg(report, position_peg):
     """Total contact wrench on the peg about {P}, in {W}."""
@@ -41,15 +47,25 @@ def test_press_gives_the_commanded_force_and_tau_ext_is_jt_f(pressed, robot):
     assert np.linalg.norm(tau_ext - jt_f) <= 0.02 * np.linalg.norm(jt_f)
 
 
-@pytest.mark.parametrize(("dr", "theta"), [(0.015, 0.0), (0.012, 0.7), (0.009, -2.0)])
-def test_no_contact_force_points_into_the_plate(pressed, dr, theta):
+@pytest.mark.parametrize(
+    ("dr", "theta", "config"),
+    [
+        (0.015, 0.0, None),
+        (0.012, 0.7, None),
+        (0.009, -2.0, None),
+        pytest.param(0.015, 0.0, SQUARE, id="square-0.015-0.0"),
+        pytest.param(0.014, 0.7, SQUARE, id="square-0.014-0.7"),
+    ],
+)
+def test_no_contact_force_points_into_the_plate(pressed, dr, theta, config):
     """During a 2 s press and a slow slide across the hole's edge, every contact pushes the peg out.
 
     With MuJoCo 4.0.1's native convex collision, mesh-box contacts here got normals pointing down
     into the plate (up to 5.6 N on these paths, docs/model.md, traps); the scene therefore uses
-    libccd (``nativeccd`` disabled).
+    libccd (``nativeccd`` disabled). The square peg slides across the square hole's edge, and
+    (at 0.7 rad) towards its corner.
     """
-    driver, centre = pressed(dr=dr, theta=theta)
+    driver, centre = pressed(dr=dr, theta=theta, config=config)
     sim = driver.rig.sim
     worst = [math.inf]
 
@@ -84,20 +100,22 @@ def _tilt_after_rim_push(driver, centre, direction):
     return math.degrees(np.linalg.norm(pin.log3(r1 @ r0.T)))
 
 
-@pytest.mark.parametrize("robot", sorted(ROBOTS))
-def test_a_rim_push_over_the_hole_tilts_the_peg(pressed, robot):
-    driver, centre = pressed(dr=0.010, theta=0.0, config=SceneConfig(robot=robot))
+@pytest.mark.parametrize("config", SCENES)
+def test_a_rim_push_over_the_hole_tilts_the_peg(pressed, config):
+    """The rim point 10 mm from the centre, over the hole (the square's: its edge's midpoint)."""
+    driver, centre = pressed(dr=0.010, theta=0.0, config=config)
     assert _tilt_after_rim_push(driver, centre, 0.0) >= 1.0
 
 
-@pytest.mark.parametrize("robot", sorted(ROBOTS))
-def test_a_rim_push_over_the_plate_does_not(pressed, robot):
-    driver, centre = pressed(dr=0.010, theta=0.0, config=SceneConfig(robot=robot))
+@pytest.mark.parametrize("config", SCENES)
+def test_a_rim_push_over_the_plate_does_not(pressed, config):
+    driver, centre = pressed(dr=0.010, theta=0.0, config=config)
     assert _tilt_after_rim_push(driver, centre, math.pi) < 0.1
 
 
-def test_an_aligned_peg_pressed_at_5_n_goes_deep(pressed):
-    driver, centre = pressed(dr=0.0, theta=0.0)
+@pytest.mark.parametrize("config", [pytest.param(None, id="round"), pytest.param(SQUARE, id="square")])
+def test_an_aligned_peg_pressed_at_5_n_goes_deep(pressed, config):
+    driver, centre = pressed(dr=0.0, theta=0.0, config=config)
     driver.run(driver.press(centre[:2]), 3.0)
     p, _ = driver.rig.sim.peg_pose()
     depth = driver.rig.scene.config.hole_position[2] - p[2]

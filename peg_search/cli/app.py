@@ -55,6 +55,8 @@ CONDITION_OPTIONS: tuple[tuple[str, type, str], ...] = (
      "0 <= tilt < 30."),
     ("--hole-tilt-dir", float, "Azimuth of the tilted plate's downhill direction, from +x [deg]."),
     ("--hole-height-error", float, "The true hole top lies this much below the estimate [mm] (negative: above)."),
+    ("--hole-yaw", float, "The true hole (and plate) turned about its axis by this, counter-clockwise [deg], "
+     "-45..45; the robot assumes it aligned."),
     ("--contact-timeconst", float, "Time constant of the peg-plate contacts' solref [s] (today 0.002)."),
     ("--contact-solimp", str, "Peg-plate solimp: five numbers d0,d_width,width,midpoint,power, or "
      "mujoco-default (0.9,0.95,0.001,0.5,2) or stiff (today's 0.95,0.99,0.0005,0.5,2)."),
@@ -68,6 +70,19 @@ DrOption = Annotated[float, typer.Option(help="Distance of the hole from the peg
 ThetaOption = Annotated[float, typer.Option(help="Direction of the displacement [deg], -360..360.")]
 RobotOption = Annotated[
     str, typer.Option(help="The arm: a registered robot (iiwa14, panda; docs/robots.md).")
+]
+PegShapeOption = Annotated[
+    str,
+    typer.Option("--peg-shape", help="The peg's cross-section: round, square or rect; the hole matches it."),
+]
+PegSizeOption = Annotated[
+    str | None,
+    typer.Option(
+        "--peg-size",
+        help="Square: the side [mm] (default: 2 x --peg-radius, 20); rect: WxL, widths along x and y [mm], "
+        "e.g. 20x30. Not with round.",
+        show_default=False,
+    ),
 ]
 MethodOption = Annotated[
     str,
@@ -239,6 +254,8 @@ def trial(
     tau_noise: TauNoise = None,
     seed: Annotated[int, typer.Option(help="Seed of everything random.")] = 0,
     robot: RobotOption = "iiwa14",
+    peg_shape: PegShapeOption = "round",
+    peg_size: PegSizeOption = None,
     out: Annotated[Path | None, typer.Option(help="Folder for log.npz and trial.json.")] = None,
     video: Annotated[Path | None, typer.Option(help="Also render the trial to this video (.mp4).")] = None,
     video_speed: Annotated[float, typer.Option(help="Video: simulated seconds per video second.")] = 1.0,
@@ -258,7 +275,7 @@ def trial(
         method=method, dr_mm=dr, theta_deg=theta, clearance_mm=clearance, peg_radius_mm=peg_radius,
         time_limit_s=time_limit, seed=seed, retries=retries, q_noise=q_noise, dq_noise=dq_noise,
         tau_noise=tau_noise, strategy_options=strategy_options, condition_options=condition_options,
-        robot=robot,
+        robot=robot, peg_shape_name=peg_shape, peg_size=peg_size,
     )  # fmt: skip
     folder = output_folder("--out", out or Path("runs") / f"trial-{method}-dr{dr:g}-theta{theta:g}")
     checked("--video-speed", video_speed, Bound(low=0.0, low_open=True))
@@ -401,8 +418,20 @@ def sweep(
     methods: MethodsOption = "tilt,spiral",
     radii: Annotated[int, typer.Option(help="Number of dr values.")] = 10,
     angles: Annotated[int, typer.Option(help="Number of theta values in [-pi, pi], both ends.")] = 60,
-    dr_min: Annotated[float, typer.Option("--dr-min", help="Smallest dr [mm].")] = 6.67,
-    dr_max: Annotated[float, typer.Option("--dr-max", help="Largest dr [mm].")] = 15.0,
+    dr_min: Annotated[
+        float | None,
+        typer.Option(
+            "--dr-min",
+            help="Smallest dr [mm] [default: the paper's 6.67, scaled to the peg's half width over 10 mm].",
+            show_default=False,
+        ),
+    ] = None,
+    dr_max: Annotated[
+        float | None,
+        typer.Option(
+            "--dr-max", help="Largest dr [mm] [default: the paper's 15, scaled likewise].", show_default=False
+        ),
+    ] = None,
     workers: WorkersOption = None,
     time_limit: EachTimeLimitOption = 150.0,
     clearance: ClearanceOption = 1.0,
@@ -412,6 +441,8 @@ def sweep(
     dq_noise: DqNoise = None,
     tau_noise: TauNoise = None,
     robot: RobotOption = "iiwa14",
+    peg_shape: PegShapeOption = "round",
+    peg_size: PegSizeOption = None,
     backend: BackendOption = "local",
     address: AddressOption = None,
     strategy_options: dict[str, Any] | None = None,
@@ -427,7 +458,7 @@ def sweep(
         methods=methods, radii=radii, angles=angles, dr_min_mm=dr_min, dr_max_mm=dr_max, workers=workers,
         time_limit_s=time_limit, clearance_mm=clearance, logs=logs, q_noise=q_noise, dq_noise=dq_noise,
         tau_noise=tau_noise, strategy_options=strategy_options, condition_options=condition_options,
-        robot=robot,
+        robot=robot, peg_shape_name=peg_shape, peg_size=peg_size,
     )  # fmt: skip
     with SweepProgress(console) as progress, _resumable(out):
         store = run_sweep(
@@ -459,6 +490,8 @@ def study(
     dq_noise: DqNoise = None,
     tau_noise: TauNoise = None,
     robot: RobotOption = "iiwa14",
+    peg_shape: PegShapeOption = "round",
+    peg_size: PegSizeOption = None,
     backend: BackendOption = "local",
     address: AddressOption = None,
     strategy_options: dict[str, Any] | None = None,
@@ -479,6 +512,7 @@ def study(
         axis, levels, methods=methods, radii=radii, angles=angles, workers=workers, time_limit_s=time_limit,
         clearance_mm=clearance, logs=logs, q_noise=q_noise, dq_noise=dq_noise, tau_noise=tau_noise,
         strategy_options=strategy_options, condition_options=condition_options, robot=robot,
+        peg_shape_name=peg_shape, peg_size=peg_size,
     )  # fmt: skip
     with SweepProgress(console) as progress, _resumable(out):
         run_study(

@@ -23,7 +23,7 @@ from peg_search.control.sensing import SensingConditions, SensorNoise
 from peg_search.errors import InvalidParameterError, UnknownNameError
 from peg_search.experiment.conditions import PRESETS, Conditions
 from peg_search.experiment.study import StudyConfig
-from peg_search.experiment.sweep import SweepConfig
+from peg_search.experiment.sweep import SweepConfig, paper_dr_range
 from peg_search.experiment.trial import TrialConfig
 from peg_search.sim.config import SOLIMP_SETS, SceneConfig, WorldConditions
 from peg_search.sim.robots import DEFAULT_ROBOT
@@ -38,6 +38,7 @@ __all__ = [
     "conditions_from_flags",
     "output_file",
     "output_folder",
+    "peg_shape",
     "scene_config",
     "strategy_flags",
     "study_axes",
@@ -78,6 +79,8 @@ FLAGS: tuple[Flag, ...] = (
     Flag("--peg-radius", SceneConfig, "peg_radius", 1e-3, "mm"),
     Flag("--clearance", SceneConfig, "clearance", 1e-3, "mm (diametral)"),
     Flag("--robot", SceneConfig, "robot"),
+    Flag("--peg-shape", SceneConfig, "peg_shape"),
+    Flag("--peg-size", SceneConfig, "peg_size", 1e-3, "mm"),
     Flag("--retries", FsmConfig, "retries"),
     Flag("--q-noise", SensorNoise, "q_std", 1.0, "rad"),
     Flag("--dq-noise", SensorNoise, "dq_std", 1.0, "rad/s"),
@@ -87,6 +90,7 @@ FLAGS: tuple[Flag, ...] = (
     Flag("--hole-tilt", WorldConditions, "hole_tilt", math.pi / 180.0, "deg"),
     Flag("--hole-tilt-dir", WorldConditions, "hole_tilt_direction", math.pi / 180.0, "deg"),
     Flag("--hole-height-error", WorldConditions, "hole_height_error", 1e-3, "mm"),
+    Flag("--hole-yaw", WorldConditions, "hole_yaw", math.pi / 180.0, "deg"),
     Flag("--contact-timeconst", WorldConditions, "contact_timeconst", 1.0, "s"),
     Flag("--contact-solimp", WorldConditions, "contact_solimp"),
     Flag("--tau-bias", SensingConditions, "tau_bias", 1.0, "N m"),
@@ -269,6 +273,37 @@ def _friction(friction: float | None) -> dict[str, Any]:
     return {} if friction is None else {"friction": friction}
 
 
+#: ``--peg-shape``'s bound: the scene's own field's.
+_SHAPE_BOUND = bound_of(SceneConfig, "peg_shape") or Bound()
+
+
+def peg_shape(shape: str = "round", size: str | None = None) -> dict[str, Any]:
+    """``SceneConfig``'s shape keywords from ``--peg-shape`` and ``--peg-size`` (none for the round peg).
+
+    Args:
+        shape: ``--peg-shape``, one of :data:`peg_search.shapes.PEG_SHAPES`.
+        size: ``--peg-size`` as typed: a square's side (``20``), a rectangle's ``WxL`` (``20x30``),
+            in mm; None: the shape's default.
+
+    Raises:
+        InvalidParameterError: An unknown shape, a size with the round peg, or a size not in the
+            shape's form; the message names the flag. A size out of range is the config's to refuse.
+    """
+    _SHAPE_BOUND.check("--peg-shape", shape)
+    if size is None:
+        return {} if shape == "round" else {"peg_shape": shape}
+    forms = {"round": "no size (the round peg's is --peg-radius)", "square": "one number, the side [mm], e.g. 20",
+             "rect": "WxL, the widths along x and y [mm], e.g. 20x30"}  # fmt: skip
+    parts = size.lower().split("x")
+    if shape == "round" or len(parts) != {"square": 1, "rect": 2}[shape]:
+        raise InvalidParameterError("--peg-size", size, f"with --peg-shape {shape}: {forms[shape]}")
+    try:
+        widths = tuple(float(x) * 1e-3 for x in parts)
+    except ValueError:
+        raise InvalidParameterError("--peg-size", size, f"with --peg-shape {shape}: {forms[shape]}") from None
+    return {"peg_shape": shape, "peg_size": widths * 2 if shape == "square" else widths}  # a side twice
+
+
 def _build(given: Mapping[str, Any], make: Callable[[], T]) -> T:
     with flag_errors(given):
         return make()
@@ -300,6 +335,8 @@ def trial_config(
     strategy_options: Mapping[str, Any] | None = None,
     condition_options: Mapping[str, Any] | None = None,
     robot: str = DEFAULT_ROBOT,
+    peg_shape_name: str = "round",
+    peg_size: str | None = None,
 ) -> TrialConfig:
     """A :class:`TrialConfig` from the ``peg-search trial`` flags.
 
@@ -320,6 +357,8 @@ def trial_config(
         condition_options: ``--preset`` and the reality conditions' flags by flag
             (:func:`conditions_from_flags`); absent or None: the preset's value.
         robot: ``--robot``, a name in :data:`peg_search.sim.robots.ROBOTS`.
+        peg_shape_name: ``--peg-shape`` (:func:`peg_shape`).
+        peg_size: ``--peg-size`` as typed (:func:`peg_shape`).
 
     Raises:
         InvalidParameterError: A value is out of range; the message names the flag.
@@ -330,7 +369,7 @@ def trial_config(
     conditions_given = _with_noise(condition_options, q_noise, dq_noise, tau_noise)
     given = {"--robot": robot, "--method": method, "--dr": dr_mm, "--theta": theta_deg, "--clearance": clearance_mm,
              "--peg-radius": peg_radius_mm, "--time-limit": time_limit_s, "--seed": seed, "--retries": retries,
-             **conditions_given, **options}  # fmt: skip
+             "--peg-shape": peg_shape_name, "--peg-size": peg_size, **conditions_given, **options}  # fmt: skip
 
     def make() -> TrialConfig:
         strategy = _strategy_configs((method,), options)[method]
@@ -346,6 +385,7 @@ def trial_config(
                 clearance=clearance_mm * 1e-3,
                 robot=robot,
                 **_friction(friction),
+                **peg_shape(peg_shape_name, peg_size),
             ),
             fsm=FsmConfig(retries=retries),
             strategy=strategy,
@@ -361,8 +401,8 @@ def sweep_config(
     methods: str = "tilt,spiral",
     radii: int = 10,
     angles: int = 60,
-    dr_min_mm: float = 6.67,
-    dr_max_mm: float = 15.0,
+    dr_min_mm: float | None = None,
+    dr_max_mm: float | None = None,
     workers: int | None = None,
     time_limit_s: float = 150.0,
     clearance_mm: float = 1.0,
@@ -373,6 +413,8 @@ def sweep_config(
     strategy_options: Mapping[str, Any] | None = None,
     condition_options: Mapping[str, Any] | None = None,
     robot: str = DEFAULT_ROBOT,
+    peg_shape_name: str = "round",
+    peg_size: str | None = None,
 ) -> SweepConfig:
     """A :class:`SweepConfig` from the ``peg-search sweep`` flags.
 
@@ -380,8 +422,9 @@ def sweep_config(
         methods: ``--methods``, comma-separated strategy names.
         radii: ``--radii``.
         angles: ``--angles``.
-        dr_min_mm: ``--dr-min`` [mm].
-        dr_max_mm: ``--dr-max`` [mm].
+        dr_min_mm: ``--dr-min`` [mm]; None: the paper's 6.67 mm scaled to the peg
+            (:func:`~peg_search.experiment.sweep.paper_dr_range`).
+        dr_max_mm: ``--dr-max`` [mm]; None: the paper's 15 mm scaled to the peg.
         workers: ``--workers`` (None: every core).
         time_limit_s: ``--time-limit`` [s].
         clearance_mm: ``--clearance`` [mm].
@@ -393,6 +436,8 @@ def sweep_config(
         condition_options: ``--preset`` and the reality conditions' flags by flag
             (:func:`conditions_from_flags`); absent or None: the preset's value.
         robot: ``--robot``, a name in :data:`peg_search.sim.robots.ROBOTS`.
+        peg_shape_name: ``--peg-shape`` (:func:`peg_shape`).
+        peg_size: ``--peg-size`` as typed (:func:`peg_shape`).
 
     Raises:
         InvalidParameterError: A value is out of range; the message names the flag.
@@ -404,15 +449,20 @@ def sweep_config(
     conditions_given = _with_noise(condition_options, q_noise, dq_noise, tau_noise)
     given = {"--robot": robot, "--methods": methods, "--radii": radii, "--angles": angles, "--dr-min": dr_min_mm,
              "--dr-max": dr_max_mm, "--workers": workers, "--time-limit": time_limit_s,
-             "--clearance": clearance_mm, **conditions_given, **options}  # fmt: skip
+             "--clearance": clearance_mm, "--peg-shape": peg_shape_name, "--peg-size": peg_size,
+             **conditions_given, **options}  # fmt: skip
 
     def make() -> SweepConfig:
         for name in names:
             STRATEGIES.entry(name, "--methods entry")
         conditions, noise, friction = conditions_from_flags(conditions_given)
+        scene = SceneConfig(clearance=clearance_mm * 1e-3, robot=robot, **_friction(friction),
+                            **peg_shape(peg_shape_name, peg_size))  # fmt: skip
+        paper_min, paper_max = paper_dr_range(scene)
+        dr_min = paper_min if dr_min_mm is None else dr_min_mm * 1e-3
+        dr_max = paper_max if dr_max_mm is None else dr_max_mm * 1e-3
         return SweepConfig(
-            methods=names, radii=radii, angles=angles, dr_min=dr_min_mm * 1e-3, dr_max=dr_max_mm * 1e-3,
-            scene=SceneConfig(clearance=clearance_mm * 1e-3, robot=robot, **_friction(friction)),
+            methods=names, radii=radii, angles=angles, dr_min=dr_min, dr_max=dr_max, scene=scene,
             time_limit=time_limit_s,
             workers=workers if workers is not None else (os.cpu_count() or 1), logs=logs,
             noise=noise, conditions=conditions,
@@ -510,7 +560,7 @@ def study_config(axis: str, levels: str, **sweep_flags: Any) -> StudyConfig:
     base = sweep_config(**sweep_flags)
     try:
         return StudyConfig(axis=axis, path=path, levels=values, labels=labels, unit=flag.unit, sweep=base,
-                           scale_grid_with_peg=axis == "peg-radius")  # fmt: skip
+                           scale_grid_with_peg=axis in ("peg-radius", "peg-shape", "peg-size"))  # fmt: skip
     except InvalidParameterError as exc:
         if isinstance(exc.bound, Bound):
             text = f"levels of {axis}, each {exc.bound.allowed(1.0 / flag.scale, flag.unit)}"

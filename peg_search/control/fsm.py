@@ -16,6 +16,7 @@ import numpy as np
 from peg_search.control.dynamics import Dynamics, PegKinematics
 from peg_search.control.impedance import PEG_DOWN_RPY, Command, ImpedanceGains
 from peg_search.control.sensing import Observation, estimate_wrench
+from peg_search.shapes import Footprint
 from peg_search.strategies.base import SearchContext, SearchStrategy
 from peg_search.validation import bounded, validate
 
@@ -115,6 +116,9 @@ class InsertionFsm:
         hole_depth: Nominal hole depth [m].
         position_start_in_world: {P} at the start, above p_hat [m].
         config: The FSM's parameters.
+        peg_footprint: The peg's nominal cross-section, handed to the strategy (None: the round
+            peg of ``peg_radius``).
+        hole_footprint: The hole's nominal cross-section (None: the round hole of ``hole_radius``).
     """
 
     def __init__(
@@ -127,6 +131,8 @@ class InsertionFsm:
         hole_depth: float,
         position_start_in_world: np.ndarray,
         config: FsmConfig | None = None,
+        peg_footprint: Footprint | None = None,
+        hole_footprint: Footprint | None = None,
     ) -> None:
         self.strategy = strategy
         self.dynamics = dynamics
@@ -134,6 +140,8 @@ class InsertionFsm:
         self.p_hole_estimate = np.array(p_hole_estimate_in_world, dtype=float)
         self.peg_radius = peg_radius
         self.hole_radius = hole_radius
+        self.peg_footprint = peg_footprint
+        self.hole_footprint = hole_footprint
         self.hole_depth = hole_depth
         self.position_start = np.array(position_start_in_world, dtype=float)
         self.retries_left = self.config.retries
@@ -247,6 +255,8 @@ class InsertionFsm:
             rpy_d=PEG_DOWN_RPY,
             press_force=c.press_force,
             press_gains=c.press_gains,
+            peg_footprint=self.peg_footprint,
+            hole_footprint=self.hole_footprint,
         )
         self.strategy.start(context)
         return self._search(time, obs, kin)

@@ -21,7 +21,7 @@ from typing import Any, NamedTuple
 from peg_search.control.dynamics import ControllerModel
 from peg_search.control.sensing import SensingConditions, SensorNoise
 from peg_search.errors import UnknownNameError
-from peg_search.sim.config import WorldConditions
+from peg_search.sim.config import WorldConditions, without_later_defaults
 
 __all__ = ["PRESETS", "Conditions", "Preset", "preset"]
 
@@ -46,8 +46,14 @@ class Conditions:
         return self == Conditions()
 
     def to_dict(self) -> dict[str, Any]:
-        """The conditions as plain JSON-able values (units as in the fields), by layer."""
-        return dataclasses.asdict(self)
+        """The conditions as plain JSON-able values (units as in the fields), by layer.
+
+        A field added since results were stored is left out at its default
+        (:func:`~peg_search.sim.config.without_later_defaults`).
+        """
+        d = dataclasses.asdict(self)
+        without_later_defaults({"conditions": d})
+        return d
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Conditions:

@@ -85,10 +85,6 @@ def _replace(config: Any, path: Sequence[str], value: Any) -> Any:
     return dataclasses.replace(config, **{head: inner})
 
 
-#: The paper's peg radius, which its displacement grid (6.67 to 15 mm) was made for [m].
-PAPER_PEG_RADIUS = 0.010
-
-
 def level_sweep(study: StudyConfig, level: Any) -> SweepConfig:
     """The sweep of one level.
 
@@ -109,7 +105,7 @@ def level_sweep(study: StudyConfig, level: Any) -> SweepConfig:
             strategies[method] = dataclasses.replace(config, pitch=0.8 * scene.clearance)
     changes["strategies"] = strategies
     if study.scale_grid_with_peg:
-        ratio = scene.peg_radius / PAPER_PEG_RADIUS
+        ratio = scene.peg_half_width / study.sweep.scene.peg_half_width
         changes |= {"dr_min": study.sweep.dr_min * ratio, "dr_max": study.sweep.dr_max * ratio}
     return dataclasses.replace(study.sweep, **changes)
 

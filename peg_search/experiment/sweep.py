@@ -31,12 +31,12 @@ from peg_search.experiment.conditions import Conditions
 from peg_search.experiment.storage import ResultsStore, TrialRow, log_folder, write_files
 from peg_search.experiment.trial import TrialConfig
 from peg_search.experiment.worker import SweepTask, TaskOutput
-from peg_search.sim.config import SceneConfig, WorldConditions
+from peg_search.sim.config import SceneConfig, WorldConditions, without_later_defaults
 from peg_search.sim.robots import DEFAULT_ROBOT, joint_friction, robot_named
 from peg_search.strategies import STRATEGIES
 from peg_search.validation import BOUND_KEY, Bound, bounded, validate, validate_for_scene
 
-__all__ = ["SweepConfig", "grid", "run_sweep"]
+__all__ = ["PAPER_DR_RANGE_MM", "PAPER_PEG_RADIUS", "SweepConfig", "grid", "paper_dr_range", "run_sweep"]
 
 
 @dataclass(frozen=True)
@@ -93,7 +93,7 @@ class SweepConfig:
                 owner=SweepConfig,
             )  # fmt: skip
         validate(self)
-        overlap = self.scene.peg_radius + self.scene.hole_radius
+        overlap = self.scene.overlap_reach()  # the least over the grid's every direction
         for name in ("dr_min", "dr_max"):
             low = self.dr_min if name == "dr_max" else 0.0
             bound = Bound(unit="m", low=low, high=overlap, high_open=True)
@@ -108,7 +108,7 @@ class SweepConfig:
         Ideal ``conditions`` are left out, so that sweeps stored before conditions existed keep
         their hash.
         """
-        d = dataclasses.asdict(self)
+        d = without_later_defaults(dataclasses.asdict(self))
         for key in ("methods", "workers", "logs"):
             d.pop(key)
         if d["scene"]["robot"] == DEFAULT_ROBOT:
@@ -126,6 +126,26 @@ class SweepConfig:
     def experiment_hash(self) -> str:
         """SHA-256 of :meth:`experiment`: trials of one folder share it."""
         return hashlib.sha256(json.dumps(self.experiment(), sort_keys=True).encode()).hexdigest()[:16]
+
+
+#: The paper's peg radius, which its displacement grid was made for [m].
+PAPER_PEG_RADIUS = 0.010
+#: The paper's displacement range for that peg, smallest and largest |e| [mm] (Sec. VI-A).
+PAPER_DR_RANGE_MM = (6.67, 15.0)
+
+
+def paper_dr_range(scene: SceneConfig) -> tuple[float, float]:
+    """The paper's displacement range scaled to the scene's peg, (dr_min, dr_max) [m].
+
+    .. math:: [d_{min}, d_{max}] = \\frac{w}{r_0} \\, [6.67, 15] \\ \\text{mm}
+
+    with w the peg's least half width (the radius of a round peg,
+    :attr:`~peg_search.sim.config.SceneConfig.peg_half_width`) and r_0 = 10 mm the paper's: the
+    same partial overlaps relative to the peg's width, between the aligned start and none
+    (``docs/shapes.md``). The round 10 mm peg's is the paper's own.
+    """
+    ratio = scene.peg_half_width / PAPER_PEG_RADIUS
+    return PAPER_DR_RANGE_MM[0] * ratio * 1e-3, PAPER_DR_RANGE_MM[1] * ratio * 1e-3
 
 
 def grid(config: SweepConfig) -> Iterator[SweepTask]:

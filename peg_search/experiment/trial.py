@@ -24,7 +24,7 @@ from peg_search.experiment.conditions import Conditions
 from peg_search.experiment.metrics import Metrics, compute_metrics
 from peg_search.experiment.rig import START_HEIGHT, Rig
 from peg_search.experiment.storage import state_names, trial_summary
-from peg_search.sim.config import SceneConfig, WorldConditions
+from peg_search.sim.config import SceneConfig, WorldConditions, without_later_defaults
 from peg_search.sim.robots import joint_friction, robot_named
 from peg_search.sim.simulator import ControlLaw, Simulator
 from peg_search.strategies import STRATEGIES, PluginError, make_strategy
@@ -85,12 +85,13 @@ class TrialConfig:
         if self.method not in STRATEGIES:
             raise UnknownNameError("method", self.method, STRATEGIES)
         validate(self)
-        overlap = self.scene.peg_radius + self.scene.hole_radius
+        overlap = self.scene.overlap_reach(self.theta)
         if self.dr >= overlap:
             bound = Bound(unit="m", low=0.0, high=overlap, high_open=True, note="peg and hole overlap",
                           error=GeometryError)  # fmt: skip
             bound.check("dr", self.dr, TrialConfig)
-        validate_for_scene(self.strategy, self.scene)
+        strategy = self.strategy if self.strategy is not None else STRATEGIES[self.method].config({})
+        validate_for_scene(strategy, self.scene)  # the defaults too (tilt refuses a square peg)
         joint_friction(robot_named(self.scene.robot), self.conditions.world.joint_friction, WorldConditions)
 
     @property
@@ -106,10 +107,12 @@ class TrialConfig:
     def to_dict(self) -> dict[str, Any]:
         """Every parameter, as plain JSON-able values (units as in the fields).
 
-        ``conditions`` appears only when they are not the ideal world's, so that the parameters of
-        every trial stored before conditions existed read the same.
+        ``conditions`` appears only when they are not the ideal world's, and the fields added since
+        results were stored only away from their defaults
+        (:func:`~peg_search.sim.config.without_later_defaults`), so that the parameters of every
+        trial stored before them read the same.
         """
-        d = dataclasses.asdict(self)
+        d = without_later_defaults(dataclasses.asdict(self))
         if self.conditions.ideal:
             del d["conditions"]
         strategy = self.strategy
@@ -119,6 +122,19 @@ class TrialConfig:
             else None
         )
         return d
+
+
+def _nominal_geometry(scene: SceneConfig) -> dict[str, Any]:
+    """The FSM's nominal geometry: the radii, and a non-round scene's peg and hole footprints.
+
+    A square or rectangular peg's radii are its and its hole's inscribed ones (the least half
+    width). Nominal geometry only (the shape, its size and the clearance), never the true pose.
+    """
+    if scene.peg_shape == "round":
+        return {"peg_radius": scene.peg_radius, "hole_radius": scene.hole_radius}
+    peg, hole = scene.peg_footprint(), scene.hole_footprint()
+    return {"peg_radius": min(peg.half_size_xy), "hole_radius": min(hole.half_size_xy),
+            "peg_footprint": peg, "hole_footprint": hole}  # fmt: skip
 
 
 class TrialLog(NamedTuple):
@@ -255,11 +271,10 @@ class TrialRunner:
             self.strategy,
             rig.dynamics,
             p_hat,
-            peg_radius=config.scene.peg_radius,
-            hole_radius=config.scene.hole_radius,
             hole_depth=config.scene.hole_depth,
             position_start_in_world=p_hat + np.array([0.0, 0.0, START_HEIGHT]),
             config=config.fsm,
+            **_nominal_geometry(config.scene),
         )
         self._state_index = {name: i for i, name in enumerate(state_names())}
         self.steps_per_tick = max(1, round(1.0 / (FSM_RATE * sim.timestep)))

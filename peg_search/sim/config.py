@@ -9,17 +9,21 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 from peg_search.errors import GeometryError, InvalidParameterError
+from peg_search.shapes import PEG_SHAPES, Footprint, footprint
 from peg_search.sim.robots import DEFAULT_ROBOT, ROBOTS, robot_defaults
 from peg_search.validation import Bound, bounded, validate
 
 __all__ = [
+    "LATER_DEFAULTS",
     "SOLIMP_MUJOCO_DEFAULT",
     "SOLIMP_SETS",
     "SOLIMP_STIFF",
     "SceneConfig",
     "WorldConditions",
+    "without_later_defaults",
 ]
 
 
@@ -47,6 +51,14 @@ class SceneConfig:
         joint_damping: Viscous damping of every arm joint [N m s/rad]; None: the robot's.
         armature: Rotor inertia reflected to every arm joint [kg m^2]; None: the robot's.
         robot: The arm's name in :data:`peg_search.sim.robots.ROBOTS` (``iiwa14``, ``panda``).
+        peg_shape: The peg's cross-section, one of :data:`peg_search.shapes.PEG_SHAPES`: ``round``
+            (a prism of ``peg_sides`` sides on ``peg_radius``), ``square`` or ``rect`` (a box
+            prism of ``peg_size``); the hole matches it, larger by ``clearance`` on each width
+            (``docs/shapes.md``). ``peg_radius`` and ``peg_sides`` shape the round peg only.
+        peg_size: Full widths (W, L) of a square or rectangular peg along {W} x and y at the
+            nominal yaw (the peg held pointing down) [m], each in (0, 50 mm]; a square takes one
+            number, or two equal ones. None: for ``square`` a side of 2 ``peg_radius``; ``rect``
+            needs it; ``round`` refuses any.
 
     The robot's fields (hole position, joint damping, armature) left None are filled in from the
     robot when the config is made; one that holds another registered robot's default is taken as
@@ -67,11 +79,21 @@ class SceneConfig:
     joint_damping: float = bounded(None, unit="N m s/rad", low=0.0)
     armature: float = bounded(None, unit="kg m^2", low=0.0)
     robot: str = bounded(DEFAULT_ROBOT, choices=tuple(ROBOTS))
+    peg_shape: str = bounded("round", choices=PEG_SHAPES)
+    peg_size: tuple[float, float] | None = bounded(
+        None, unit="m", size=2, low=0.0, high=0.05, low_open=True, optional=True
+    )
 
     def __post_init__(self) -> None:
         for name, value in robot_defaults(self.robot, self).items():
             object.__setattr__(self, name, value)
+        size = self.peg_size
+        if isinstance(size, int | float) and not isinstance(size, bool) and self.peg_shape == "square":
+            object.__setattr__(self, "peg_size", (float(size), float(size)))  # a square's one side
+        elif isinstance(size, list | tuple) and all(isinstance(x, int | float) for x in size):
+            object.__setattr__(self, "peg_size", tuple(float(x) for x in size))  # e.g. read from JSON
         validate(self)
+        self._check_shape()
         if self.hole_depth >= self.peg_length:
             raise GeometryError(
                 "hole_depth",
@@ -81,10 +103,56 @@ class SceneConfig:
                 owner=SceneConfig,
             )
 
+    def _check_shape(self) -> None:
+        """A size only for a square or rect peg, a rect's given, a square's widths equal."""
+        shape, size = self.peg_shape, self.peg_size
+        if shape == "round" and size is not None:
+            raise GeometryError(
+                "peg_size", size, "None for a round peg (its size is peg_radius)", owner=SceneConfig
+            )
+        if shape == "rect" and size is None:
+            raise GeometryError("peg_size", size, "two widths (W, L) [m] for a rect peg", owner=SceneConfig)
+        if shape == "square" and size is not None and size[0] != size[1]:
+            raise GeometryError("peg_size", size, "one side, or two equal widths, for a square peg",
+                                owner=SceneConfig)  # fmt: skip
+
     @property
     def hole_radius(self) -> float:
         """Radius of the hole [m]: peg radius plus half the diametral clearance."""
         return self.peg_radius + 0.5 * self.clearance
+
+    @property
+    def peg_widths(self) -> tuple[float, float]:
+        """The peg's full widths (W, L) along {W} x and y at the nominal yaw [m] (round: 2 r, 2 r)."""
+        if self.peg_shape == "round":
+            return (2.0 * self.peg_radius, 2.0 * self.peg_radius)
+        if self.peg_size is None:  # a square without a size: the round peg's diameter
+            return (2.0 * self.peg_radius, 2.0 * self.peg_radius)
+        return (float(self.peg_size[0]), float(self.peg_size[1]))
+
+    @property
+    def peg_half_width(self) -> float:
+        """The peg's least half width at the nominal yaw [m] (round: ``peg_radius``)."""
+        return 0.5 * min(self.peg_widths)
+
+    def peg_footprint(self) -> Footprint:
+        """The peg's nominal cross-section in {W}'s horizontal axes about {P} (:mod:`peg_search.shapes`)."""
+        return footprint(self.peg_shape, self.peg_widths, self.peg_sides)
+
+    def hole_footprint(self) -> Footprint:
+        """The hole's nominal cross-section about {H}: the peg's, each width larger by the clearance."""
+        return self.peg_footprint().grown(self.clearance, self.peg_sides)
+
+    def overlap_reach(self, direction: float | None = None) -> float:
+        """How far the hole may lie from the peg while the two still overlap (seen from above) [m].
+
+        Args:
+            direction: The displacement's direction, about {W}'s z from +x [rad]; None: the least
+                over every direction. The round peg's is ``peg_radius + hole_radius`` in any.
+        """
+        if self.peg_shape == "round":
+            return self.peg_radius + self.hole_radius
+        return self.peg_footprint().reach(self.hole_footprint(), direction)
 
 
 #: MuJoCo's default solimp (d0, d_width, width [m], midpoint, power).
@@ -130,6 +198,10 @@ class WorldConditions:
             timesteps, below which MuJoCo clamps it).
         contact_solimp: The peg-plate contacts' ``solimp`` (d0 [-], d_width [-], width [m],
             midpoint [-], power [-]).
+        hole_yaw: The true hole's rotation about {H}'s z, counter-clockwise seen from above [rad],
+            within +-45 deg: the plate and the hole turn together, the robot still holds the peg
+            at the nominal yaw (a yaw error between a square or rectangular peg and its hole;
+            a round hole's walls turn with it, to no effect but the ring's phase).
     """
 
     joint_friction: float = bounded(0.0, low=0.0, high=10.0)
@@ -140,6 +212,7 @@ class WorldConditions:
     contact_solimp: tuple[float, float, float, float, float] = bounded(
         SOLIMP_STIFF, size=5, low=0.0, low_open=True, note="d0, d_width, width [m], midpoint, power"
     )
+    hole_yaw: float = bounded(0.0, unit="rad", low=-math.pi / 4.0, high=math.pi / 4.0)
 
     def __post_init__(self) -> None:
         validate(self)
@@ -164,7 +237,47 @@ class WorldConditions:
 
     @property
     def hole_quat(self) -> tuple[float, float, float, float]:
-        """Orientation of the plate (and {H}) in {W}, a unit quaternion (w, x, y, z)."""
+        """Orientation of the plate (and {H}) in {W}, a unit quaternion (w, x, y, z).
+
+        .. math::
+
+            q_{WH} = q_{tilt} \\otimes q_z(\\psi), \\quad
+            q_{tilt} = (\\cos\\tfrac{t}{2}, -\\sin\\tfrac{t}{2}\\sin\\phi,
+            \\sin\\tfrac{t}{2}\\cos\\phi, 0), \\quad
+            q_z(\\psi) = (\\cos\\tfrac{\\psi}{2}, 0, 0, \\sin\\tfrac{\\psi}{2})
+
+        with t the tilt, phi its direction and psi the yaw: the hole turns about its own axis, then
+        the plate tilts.
+        """
         half, phi = 0.5 * self.hole_tilt, self.hole_tilt_direction
         s = math.sin(half)
-        return (math.cos(half), -s * math.sin(phi), s * math.cos(phi), 0.0)
+        w, x, y = math.cos(half), -s * math.sin(phi), s * math.cos(phi)
+        if self.hole_yaw == 0.0:
+            return (w, x, y, 0.0)
+        c, z = math.cos(0.5 * self.hole_yaw), math.sin(0.5 * self.hole_yaw)
+        return (w * c, x * c + y * z, y * c - x * z, w * z)
+
+
+#: Fields added after results were stored, with the default at which each is left out of stored
+#: parameters and experiment hashes (so that every stored trial and sweep keeps reading the same),
+#: by the dictionary they belong to: a scene's, or a world's conditions.
+LATER_DEFAULTS: dict[str, dict[str, Any]] = {
+    "scene": {"peg_shape": "round", "peg_size": None},
+    "world": {"hole_yaw": 0.0},
+}
+
+
+def without_later_defaults(parameters: dict[str, Any]) -> dict[str, Any]:
+    """``parameters`` (a trial's or a sweep's, as JSON values) without :data:`LATER_DEFAULTS` at default.
+
+    Reads ``parameters["scene"]`` and ``parameters["conditions"]["world"]`` where present, in place.
+    """
+    scene = parameters.get("scene")
+    conditions = parameters.get("conditions")
+    world = conditions.get("world") if isinstance(conditions, dict) else None
+    for part, fields in (("scene", scene), ("world", world)):
+        if isinstance(fields, dict):
+            for name, default in LATER_DEFAULTS[part].items():
+                if name in fields and fields[name] == default:
+                    del fields[name]
+    return parameters

@@ -37,6 +37,10 @@ class SceneGeometry(Protocol):
     def clearance(self) -> float:
         """Diametral clearance [m]."""
 
+    @property
+    def peg_shape(self) -> str:
+        """The peg's cross-section: ``round``, ``square`` or ``rect`` (:mod:`peg_search.shapes`)."""
+
 
 class SearchContext(NamedTuple):
     """What the robot knows when its search begins.

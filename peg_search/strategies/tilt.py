@@ -21,8 +21,8 @@ import pinocchio as pin
 from peg_search.control.dynamics import PegKinematics
 from peg_search.control.impedance import Command, ImpedanceGains
 from peg_search.control.sensing import Observation
-from peg_search.errors import PegSearchError
-from peg_search.strategies.base import SearchAction, SearchContext, SearchStrategy
+from peg_search.errors import InvalidParameterError, PegSearchError
+from peg_search.strategies.base import SceneGeometry, SearchAction, SearchContext, SearchStrategy
 from peg_search.validation import bounded, validate
 
 __all__ = [
@@ -81,6 +81,14 @@ class TiltConfig:
 
     def __post_init__(self) -> None:
         validate(self)
+
+    def validate_for(self, scene: SceneGeometry) -> None:
+        """Refuse a peg that is not round: the chord geometry (Sec. IV-B) holds for circles only."""
+        if scene.peg_shape != "round":
+            raise InvalidParameterError(
+                "peg_shape", scene.peg_shape, "round with the tilt method (its chord geometry holds "
+                "for round pegs only; belief, spiral and lissajous take any shape)", owner=type(scene),
+            )  # fmt: skip
 
     @property
     def primitive_time(self) -> float:
