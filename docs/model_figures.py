@@ -118,8 +118,9 @@ def rim_push(
 
     Roll and pitch stiffness 1 N m/rad, damping 0.5 N m s/rad, 5 N pressing at the centre. Returns
     the tilt at the end [deg] and, where the peg tilted, the line it tilted about compared with the
-    chord of the peg's and the hole's circles: the pivot's offset from the chord [mm] (negative:
-    towards the peg's centre) and the angle between the two lines [deg].
+    chord of the peg's and the hole's circles (a square or rectangular hole: its edge that the push
+    faces): the pivot's offset from the chord [mm] (negative: towards the peg's centre) and the
+    angle between the two lines [deg].
     """
     sim = driver.rig.sim
     scene = driver.rig.scene.config
@@ -127,7 +128,7 @@ def rim_push(
     gains = dataclasses.replace(
         PRESS_GAINS, stiffness_rotation=(1.0, 1.0, 1000.0), damping_rotation_in_tool=(0.5, 0.5, 4.0)
     )
-    rim = scene.peg_radius * np.array([math.cos(direction), math.sin(direction), 0.0])
+    rim = scene.peg_half_width * np.array([math.cos(direction), math.sin(direction), 0.0])
     positions, rotations = [], []
     for k in range(round(seconds / 0.02)):
         force = 15.0 * min(1.0, (k + 1) / 25)
@@ -142,8 +143,11 @@ def rim_push(
         to_hole = np.array(scene.hole_position[:2]) - p0[:2]
         d = float(np.linalg.norm(to_hole))
         u = to_hole / d
-        big_r, r = scene.hole_radius, scene.peg_radius
-        a = (d * d + r * r - big_r * big_r) / (2 * d)  # peg centre to chord
+        if scene.peg_shape == "round":
+            big_r, r = scene.hole_radius, scene.peg_radius
+            a = (d * d + r * r - big_r * big_r) / (2 * d)  # peg centre to chord
+        else:  # a square or rectangular hole: its edge that the push faces (pushes along x or y)
+            a = d - scene.hole_footprint().extent(math.atan2(u[1], u[0]))
         k = axis.direction_in_world[:2] / np.linalg.norm(axis.direction_in_world[:2])
         out["pivot_from_chord_mm"] = 1e3 * (float((axis.point_in_world[:2] - p0[:2]) @ u) - a)
         out["axis_to_chord_deg"] = math.degrees(math.acos(min(1.0, abs(float(k @ [-u[1], u[0]])))))
@@ -240,13 +244,13 @@ def pinocchio_check() -> None:
     )
 
 
-def press() -> None:
-    """5 N press beside the hole: normal force, penetration, contacts."""
-    driver, centre = pressed(0.010, math.radians(30.0))
+def press(config: SceneConfig | None = None, label: str = "") -> None:
+    """5 N press beside the hole: normal force, penetration, contacts (``label``: the scene's name)."""
+    driver, centre = pressed(0.010, math.radians(30.0), config)
     driver.run(driver.press(centre[:2]), 1.0)
     report = driver.rig.sim.contacts()
     print(
-        f"5 N press, 1.8 s: normal force {report.force_on_peg_in_world[:, 2].sum():.3f} N, "
+        f"{label}5 N press, 1.8 s: normal force {report.force_on_peg_in_world[:, 2].sum():.3f} N, "
         f"penetration {max(0.0, -report.distance.min()) * 1e6:.2f} um, {len(report.distance)} contacts"
     )
 
@@ -472,9 +476,15 @@ SECTIONS = {
     "stiffness": stiffness, "collision": collision, "ring": ring, "damping": damping, "plunge": plunge, "options": options,
 }  # fmt: skip
 
-if __name__ == "__main__":
-    for name in sys.argv[1:] or list(SECTIONS):
+
+def run_sections(sections: dict[str, Callable[[], None]], names: list[str]) -> None:
+    """Run the named sections (all of them if none is named), each with its wall time."""
+    for name in names or list(sections):
         start = time.perf_counter()
         print(f"== {name}")
-        SECTIONS[name]()
+        sections[name]()
         print(f"   ({time.perf_counter() - start:.1f} s)", flush=True)
+
+
+if __name__ == "__main__":
+    run_sections(SECTIONS, sys.argv[1:])

@@ -43,31 +43,41 @@ class Footprint(NamedTuple):
         hx, hy = self.half_size_xy
         return footprint(self.shape, (2.0 * hx + clearance, 2.0 * hy + clearance), sides)
 
-    def reach(self, other: Footprint, direction: float | None = None) -> float:
-        """How far ``other``'s centre may lie from this one's while the two still overlap [m].
-
-        Both at their nominal yaw. For two rectangles about their centres (half extents a and b),
-        along the direction u = (cos phi, sin phi):
+    def extent(self, direction: float | None = None) -> float:
+        """Distance from the centre to the boundary along a direction [m].
 
         .. math::
 
-            \\rho(\\varphi) = \\min\\left(\\frac{a_x + b_x}{|\\cos\\varphi|},
-            \\frac{a_y + b_y}{|\\sin\\varphi|}\\right)
+            \\rho(\\varphi) = \\min\\left(\\frac{h_x}{|\\cos\\varphi|},
+            \\frac{h_y}{|\\sin\\varphi|}\\right)
 
-        and for two circles the sum of the radii.
+        for a rectangle of half extents h; a circle's radius in any direction.
+
+        Args:
+            direction: phi, from {W}'s +x about z [rad]; None: the least over every direction.
+        """
+        hx, hy = self.half_size_xy
+        if self.shape == "round":
+            return hx
+        if direction is None:
+            return min(hx, hy)
+        c, s = abs(math.cos(direction)), abs(math.sin(direction))
+        return min(hx / c if c > 0.0 else math.inf, hy / s if s > 0.0 else math.inf)
+
+    def reach(self, other: Footprint, direction: float | None = None) -> float:
+        """How far ``other``'s centre may lie from this one's while the two still overlap [m].
+
+        Both of one shape at their nominal yaw: the extent of their Minkowski sum, a shape of the
+        summed half extents (two circles: the sum of the radii).
 
         Args:
             other: The other footprint (the hole's, for the peg).
-            direction: phi, from {W}'s +x about z [rad]; None: the least over every direction.
+            direction: From {W}'s +x about z [rad]; None: the least over every direction.
         """
         (ax, ay), (bx, by) = self.half_size_xy, other.half_size_xy
-        if self.shape == "round" and other.shape == "round":
+        if self.shape == "round":
             return ax + bx
-        sx, sy = ax + bx, ay + by
-        if direction is None:
-            return min(sx, sy)
-        c, s = abs(math.cos(direction)), abs(math.sin(direction))
-        return min(sx / c if c > 0.0 else math.inf, sy / s if s > 0.0 else math.inf)
+        return footprint(self.shape, (2.0 * (ax + bx), 2.0 * (ay + by))).extent(direction)
 
 
 def footprint(shape: str, size_xy: tuple[float, float], sides: int = 48) -> Footprint:
