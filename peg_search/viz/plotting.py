@@ -25,7 +25,7 @@ import itertools
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure
-from matplotlib.patches import Circle
+from matplotlib.patches import Circle, Polygon
 
 from peg_search.errors import PegSearchError
 from peg_search.experiment.storage import DATABASE, ResultsStore, SavedTrial, load_trial
@@ -82,10 +82,18 @@ def _top_view(ax: plt.Axes, trial: SavedTrial, limit: float | None = None) -> No
     scene = trial.config["scene"]
     xy = (trial.log["position_peg_in_world"][:, :2] - trial.start_xy) * 1e3
     hole = trial.e_true * 1e3
-    ax.add_patch(Circle(tuple(hole), scene["peg_radius"] * 1e3 + scene["clearance"] * 500, fill=False,
-                        color="k", lw=1.2, label="hole"))  # fmt: skip
-    ax.add_patch(Circle((0.0, 0.0), scene["peg_radius"] * 1e3, fill=False, color="r", ls="--", lw=1.0,
-                        label="peg at start"))  # fmt: skip
+    if scene.get("peg_shape", "round") == "round":
+        ax.add_patch(Circle(tuple(hole), scene["peg_radius"] * 1e3 + scene["clearance"] * 500, fill=False,
+                            color="k", lw=1.2, label="hole"))  # fmt: skip
+        ax.add_patch(Circle((0.0, 0.0), scene["peg_radius"] * 1e3, fill=False, color="r", ls="--", lw=1.0,
+                            label="peg at start"))  # fmt: skip
+    else:  # the footprints, the true hole turned by its yaw (docs/shapes.md)
+        config, yaw = trial.scene_config, trial.conditions.world.hole_yaw
+        turn = np.array([[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]])
+        corners = config.hole_footprint().vertices_xy @ turn.T * 1e3 + hole
+        ax.add_patch(Polygon(corners, closed=True, fill=False, color="k", lw=1.2, label="hole"))
+        ax.add_patch(Polygon(config.peg_footprint().vertices_xy * 1e3, closed=True, fill=False, color="r",
+                             ls="--", lw=1.0, label="peg at start"))  # fmt: skip
     ax.plot(xy[:, 0], xy[:, 1], color="#1565c0", lw=0.8, label="{P} path")
     ax.plot(0, 0, "o", color="k", ms=6, label="start")
     ax.plot(*hole, "o", color="r", ms=6, label="hole centre")
