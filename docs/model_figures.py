@@ -150,6 +150,7 @@ def rim_push(
             a = d - scene.hole_footprint().extent(math.atan2(u[1], u[0]))
         k = axis.direction_in_world[:2] / np.linalg.norm(axis.direction_in_world[:2])
         out["pivot_from_chord_mm"] = 1e3 * (float((axis.point_in_world[:2] - p0[:2]) @ u) - a)
+        out["pivot_from_centre_mm"] = 1e3 * float((axis.point_in_world[:2] - p0[:2]) @ u)
         out["axis_to_chord_deg"] = math.degrees(math.acos(min(1.0, abs(float(k @ [-u[1], u[0]])))))
     return out
 

@@ -59,11 +59,19 @@ def tilt() -> None:
         )
     driver, centre = pressed(0.010, 0.0, SQUARE)
     print(f"square, rim over the plate, centre 10 mm along x: {_fmt(rim_push(driver, centre, math.pi))}")
-    diagonal = math.pi / 4
-    driver, centre = pressed(0.014, diagonal, SQUARE)
-    tilt_deg = rim_push(driver, centre, diagonal)["tilt_deg"]
+    diagonal, dr = math.pi / 4, 0.014
+    driver, centre = pressed(dr, diagonal, SQUARE)
+    push = rim_push(driver, centre, diagonal)
+    # the support region is an L (the peg less the hole's corner); the peg tilts about its convex
+    # hull's edge that faces the push: the line through the points where the hole's edges leave
+    # the peg, (h - H, w) and (w, h - H), h the hole's centre on each axis, H its half width, w the peg's
+    h, big_h, w = dr / math.sqrt(2.0), SQUARE.hole_footprint().half_size_xy[0], SQUARE.peg_half_width
+    hull_edge = (h - big_h + w) / math.sqrt(2.0)
     print(
-        f"square, rim over the hole, centre 14 mm along the diagonal, pushed there: tilt {tilt_deg:.3f} deg"
+        f"square, centre 14 mm along the diagonal, rim there over the hole's corner: tilt {push['tilt_deg']:.3f} deg, "
+        f"pivot {push['pivot_from_centre_mm']:.3f} mm from the peg's centre along the diagonal (the support "
+        f"region's hull edge: {hull_edge * 1e3:.3f} mm), axis to the diagonal's normal "
+        f"{push['axis_to_chord_deg']:.3f} deg"
     )
     driver, centre = pressed(0.010, 0.0, RECT)
     print(f"rect 20 x 30, rim over the hole, centre 10 mm along x: {_fmt(rim_push(driver, centre, 0.0))}")
