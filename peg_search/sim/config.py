@@ -81,8 +81,9 @@ class SceneConfig:
     robot: str = bounded(DEFAULT_ROBOT, choices=tuple(ROBOTS))
     peg_shape: str = bounded("round", choices=PEG_SHAPES)
     peg_size: tuple[float, float] | None = bounded(
-        None, unit="m", size=2, low=0.0, high=0.05, low_open=True, optional=True
-    )
+        None, unit="m", size=2, low=0.0, high=0.05, low_open=True, optional=True,
+        note="the widths W, L; a square's side once",
+    )  # fmt: skip
 
     def __post_init__(self) -> None:
         for name, value in robot_defaults(self.robot, self).items():
