@@ -43,6 +43,42 @@ class Footprint(NamedTuple):
         hx, hy = self.half_size_xy
         return footprint(self.shape, (2.0 * hx + clearance, 2.0 * hy + clearance), sides)
 
+    def extent(self, direction: float | None = None) -> float:
+        """Distance from the centre to the boundary along a direction [m].
+
+        .. math::
+
+            \\rho(\\varphi) = \\min\\left(\\frac{h_x}{|\\cos\\varphi|},
+            \\frac{h_y}{|\\sin\\varphi|}\\right)
+
+        for a rectangle of half extents h; a circle's radius in any direction.
+
+        Args:
+            direction: phi, from {W}'s +x about z [rad]; None: the least over every direction.
+        """
+        hx, hy = self.half_size_xy
+        if self.shape == "round":
+            return hx
+        if direction is None:
+            return min(hx, hy)
+        c, s = abs(math.cos(direction)), abs(math.sin(direction))
+        return min(hx / c if c > 0.0 else math.inf, hy / s if s > 0.0 else math.inf)
+
+    def reach(self, other: Footprint, direction: float | None = None) -> float:
+        """How far ``other``'s centre may lie from this one's while the two still overlap [m].
+
+        Both of one shape at their nominal yaw: the extent of their Minkowski sum, a shape of the
+        summed half extents (two circles: the sum of the radii).
+
+        Args:
+            other: The other footprint (the hole's, for the peg).
+            direction: From {W}'s +x about z [rad]; None: the least over every direction.
+        """
+        (ax, ay), (bx, by) = self.half_size_xy, other.half_size_xy
+        if self.shape == "round":
+            return ax + bx
+        return footprint(self.shape, (2.0 * (ax + bx), 2.0 * (ay + by))).extent(direction)
+
 
 def footprint(shape: str, size_xy: tuple[float, float], sides: int = 48) -> Footprint:
     """The footprint of a shape of full widths ``size_xy`` [m] along {W} x and y.
