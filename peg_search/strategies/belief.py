@@ -21,7 +21,7 @@ from typing import ClassVar
 import numpy as np
 
 from peg_search.control.dynamics import PegKinematics
-from peg_search.control.impedance import Command, ImpedanceGains
+from peg_search.control.impedance import Command, ImpedanceGains, rpy_of
 from peg_search.control.sensing import Observation
 from peg_search.strategies.base import SearchAction, SearchContext, SearchStrategy
 from peg_search.strategies.belief_model import (
@@ -35,6 +35,9 @@ from peg_search.strategies.tilt import tilt_angle
 from peg_search.validation import bounded, validate
 
 __all__ = ["MOVE", "PROBE", "SETTLE", "BeliefConfig", "BeliefSearch"]
+
+#: FSM ticks over which the seat's face must have stopped turning (0.2 s at 50 Hz) [-].
+_STILL_TICKS = 10
 
 PROBE, SETTLE, MOVE = "Probe", "Settle", "Move"
 
@@ -92,6 +95,15 @@ class BeliefConfig:
             the search fails [-].
         max_probes: Pushes allowed per approach before the search fails [-].
         keep_belief: Whether a re-approach after Reset (``--retries``) keeps b.
+        seat_max_time: Longest seat: it goes on past ``seat_time`` while the face turns by more than
+            ``seat_still`` within 0.2 s (``flush_seat`` only) [s].
+        seat_still: See ``seat_max_time`` [rad].
+        seat_force: Downward force at the centre during a flush seat (at least the press force) [N].
+        seat_damping: K_d about the tool x and y axes during a flush seat [N m s/rad].
+        flush_seat: Whether the seat before a push holds roll and pitch with the push's gains, so
+            that the face settles flush on a plate that is not level before the reference pose is
+            taken (with the press's stiff gains the face stays level and rests on the plate's
+            uphill rim, and settling flush during the push reads as a tilt).
     """
 
     force: float = bounded(15.0, unit="N", low=0.0, low_open=True)
@@ -134,6 +146,11 @@ class BeliefConfig:
     rule_out: float = bounded(-20.0, high=0.0, high_open=True)
     max_probes: int = bounded(12, low=1, integer=True)
     keep_belief: bool = True
+    flush_seat: bool = True
+    seat_force: float = bounded(15.0, unit="N", low=0.0)
+    seat_max_time: float = bounded(1.2, unit="s", low=0.0)
+    seat_still: float = bounded(math.radians(0.02), unit="rad", low=0.0)
+    seat_damping: float = bounded(0.1, unit="N m s/rad", low=0.0)
 
     def __post_init__(self) -> None:
         validate(self)
@@ -230,6 +247,7 @@ class BeliefSearch(SearchStrategy):
             )
             self._start_xy = centre
         self._peg_centre = centre
+        self._plate = context  # the context with the orientation of the plate's face, once seen
         self._drop_radius = c.drop_fraction * (context.hole_radius - context.peg_radius)
         self._push: _Push | None = None
         self._move: _Move | None = None
@@ -247,6 +265,11 @@ class BeliefSearch(SearchStrategy):
                 gains.damping_rotation_in_tool[2],
             ),
         )
+        self._seat_force = max(context.press_force, c.seat_force) if c.flush_seat else context.press_force
+        self._seat_gains = dataclasses.replace(
+            self._tilt_gains,
+            damping_rotation_in_tool=(c.seat_damping, c.seat_damping, gains.damping_rotation_in_tool[2]),
+        )
         self._decide(0.0)
 
     def estimate(self) -> np.ndarray | None:
@@ -261,12 +284,12 @@ class BeliefSearch(SearchStrategy):
 
     def _act(self, time: float, kinematics: PegKinematics) -> SearchAction:
         if self._failure is not None:
-            return SearchAction(PROBE, self.context.press_at(self._peg_centre), self._failure)
+            return SearchAction(PROBE, self._plate.press_at(self._peg_centre), self._failure)
         if self._push is not None:
             return self._probe(time, kinematics)
         if self._settle_until is not None:
             if time < self._settle_until:
-                return SearchAction(SETTLE, self.context.press_at(self._peg_centre))
+                return SearchAction(SETTLE, self._plate.press_at(self._peg_centre))
             self._settle_until = None
             self._begin_move(time, kinematics)
         return self._moving(time, kinematics)
@@ -350,15 +373,32 @@ class BeliefSearch(SearchStrategy):
         push = self._push
         assert push is not None
         t = time - push.t_start - c.seat_time
+        if t >= 0.0 and not push.referenced and c.flush_seat and time - push.t_start < c.seat_max_time:
+            # The seat goes on while the face still turns (settling flush on a plate that is not
+            # level): the push starts from a face at rest.
+            recent = push.rotations_seat[-_STILL_TICKS:]
+            if len(recent) < _STILL_TICKS or max(tilt_angle(r, recent[-1]) for r in recent) > c.seat_still:
+                push.t_start = time - c.seat_time - 1e-9
+                t = -1e-9
+                del push.positions_seat[:-_STILL_TICKS], push.rotations_seat[:-_STILL_TICKS]
         if t < 0.0:
             if t >= -0.5 * c.seat_time or not push.positions_seat:
                 push.positions_seat.append(kin.position_peg_in_world.copy())
                 push.rotations_seat.append(kin.rotation_peg_to_world.copy())
-            return SearchAction(PROBE, ctx.press_at(self._peg_centre))
+            seat = self._plate.press_at(self._peg_centre)
+            if c.flush_seat:  # compliant roll and pitch: the face settles flush on the plate
+                seat = dataclasses.replace(
+                    seat,
+                    gains=self._seat_gains,
+                    wrench_ff_in_world=np.array([0.0, 0.0, -self._seat_force, 0.0, 0.0, 0.0]),
+                )
+            return SearchAction(PROBE, seat)
         if not push.referenced:
             push.position_reference = np.mean(push.positions_seat, axis=0)
             push.rotation_reference = _mean_rotation(push.rotations_seat)
             push.referenced = True
+            if c.flush_seat:  # the face lies flush: hold the plate's orientation from now on
+                self._plate = self._plate._replace(rpy_d=rpy_of(push.rotation_reference))
             if len(push.positions_seat) > 3:
                 # White noise from second differences (variance 6 sigma^2): blind to smooth motion.
                 curvature = np.diff(np.array(push.positions_seat), n=2, axis=0)
@@ -388,7 +428,7 @@ class BeliefSearch(SearchStrategy):
         hold = not releasing and t >= c.ramp_time
         # The centre press hands over to the rim force (and back in the release), so that it does not
         # hold the peg against tilting.
-        centre_force = 0.0 if hold else ctx.press_force * max(0.0, 1.0 - rim_force / c.force)
+        centre_force = 0.0 if hold else self._seat_force * max(0.0, 1.0 - rim_force / c.force)
         point_in_peg = push.rotation_reference.T @ rim_in_world
         force = rim_force + centre_force
         point_in_peg = point_in_peg * (rim_force / force) if force > 0.0 else point_in_peg
@@ -398,7 +438,7 @@ class BeliefSearch(SearchStrategy):
             PROBE,
             Command(
                 position,
-                ctx.rpy_d,
+                self._plate.rpy_d,
                 gains,
                 wrench_ff_in_world=np.array([0.0, 0.0, -force, 0.0, 0.0, 0.0]),
                 point_ff_in_peg=point_in_peg,
@@ -447,6 +487,13 @@ class BeliefSearch(SearchStrategy):
         self._push = None
         centre = push.position_reference[:2].copy()
         line = self._fit(push) if push.tilted else None
+        if line is not None and line.offset >= ctx.peg_radius * math.cos(push.angle - line.normal_angle) - (
+            0.5 * c.tilt_margin
+        ):
+            # A line through (or beyond) the pushed rim point is no chord: the peg pivoted about
+            # the point it was pushed at (the face settling, not a tilt into the hole), so the
+            # point is supported: o_s.
+            line = None
         observation = PushObservation(
             centre,
             push.angle,
@@ -502,9 +549,9 @@ class BeliefSearch(SearchStrategy):
                 if move.held_xy is not None
                 else move.start_xy + move.command_end * move.direction
             )
-            return SearchAction(MOVE, ctx.press_at(target))
+            return SearchAction(MOVE, self._plate.press_at(target))
         tau = min((time - move.t_start) / move.duration, 1.0)
         s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
         ds = 30.0 * tau**2 * (1.0 - tau) ** 2 / move.duration
         target = move.start_xy + move.command_end * s * move.direction
-        return SearchAction(MOVE, ctx.press_at(target, move.command_end * ds * move.direction))
+        return SearchAction(MOVE, self._plate.press_at(target, move.command_end * ds * move.direction))
