@@ -8,13 +8,16 @@ import math
 import numpy as np
 import pytest
 
+from peg_search.control.dynamics import ControllerModel
 from peg_search.control.fsm import PRESS_GAINS, FsmConfig
-from peg_search.control.impedance import PEG_DOWN_RPY
-from peg_search.control.sensing import Observation, SensorNoise
+from peg_search.control.impedance import PEG_DOWN_RPY, Command
+from peg_search.control.sensing import Observation, SensingConditions, SensorNoise
 from peg_search.errors import InvalidParameterError
+from peg_search.experiment.conditions import Conditions
 from peg_search.experiment.trial import TrialConfig, TrialRunner, run_trial
-from peg_search.sim.config import SceneConfig
+from peg_search.sim.config import SceneConfig, WorldConditions
 from peg_search.strategies import BeliefConfig, BeliefSearch, SearchContext
+from peg_search.strategies.belief import _tared
 from peg_search.strategies.belief_model import (
     GridBelief,
     MoveObservation,
@@ -253,3 +256,45 @@ def test_a_retry_keeps_the_belief():
     assert isinstance(strategy, BeliefSearch) and strategy.attempts >= 2
     pushes = [o for o in strategy.belief.observations if isinstance(o, PushObservation)]  # type: ignore[union-attr]
     assert len({round(o.angle, 6) for o in pushes}) == len(pushes), "each approach pushed somewhere new"
+
+
+def test_the_tare_takes_the_free_air_wrench_off_about_the_peg_frame():
+    """About {P} the tared command's feed-forward is the commanded wrench less the free-air one."""
+    rng = np.random.default_rng(0)
+    rotation = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+    rotation *= np.linalg.det(rotation)
+    point = np.array([0.01, -0.004, 0.0])
+    wrench, free = rng.normal(size=6), rng.normal(size=6)
+    command = Command(np.zeros(3), PEG_DOWN_RPY, wrench_ff_in_world=wrench, point_ff_in_peg=point)
+    tared = _tared(command, free, rotation).wrench_ff_in_world
+    offset = rotation @ point
+
+    def about_peg(w):
+        return np.concatenate([w[:3], w[3:] + np.cross(offset, w[:3])])
+
+    np.testing.assert_allclose(about_peg(tared), about_peg(wrench) - free, atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("label", "conditions", "max_epsilon_deg"),
+    [
+        ("hole tilted 1 deg", Conditions(world=WorldConditions(hole_tilt=math.radians(1.0))), 1.5),
+        ("joint friction 0.3x", Conditions(world=WorldConditions(joint_friction=0.3)), 1.5),
+        (
+            # The wrong model's gravity shifts the peg by about a millimetre on its way down, so
+            # the start's displacement, which epsilon is measured from, is off by a few degrees.
+            "observer with 5 % model error",
+            Conditions(
+                sensing=SensingConditions(tau_ext_source="observer"), model=ControllerModel(mass_error=0.05)
+            ),
+            6.0,
+        ),
+    ],
+)
+def test_belief_search_off_the_ideal_world(label, conditions, max_epsilon_deg):
+    """The flush seat, the plate's orientation, the 60 N push and the tare (docs/belief.md), each
+    where the search without it failed: a tilted plate, joint friction, a wrong model."""
+    config = TrialConfig(method="belief", dr=0.008, theta=math.radians(40.0), conditions=conditions)
+    result = run_trial(config)
+    _assert_searched(result, f"{label}: {result.reason}")
+    assert result.metrics.direction_error_deg < max_epsilon_deg, label

@@ -50,6 +50,28 @@ class Outcome(StrEnum):
 FREE_AIR_HEIGHT = 0.01
 #: Ticks averaged for contact with noisy sensors [-].
 CONTACT_WINDOW = 5
+#: The free-air wrench handed to the strategy is the mean of the last this many ticks above
+#: FREE_AIR_HEIGHT (1 s at 50 Hz, after the approach's start-up) [-].
+FREE_AIR_TICKS = 50
+#: A component of that mean within this many standard errors of zero is taken as zero [-].
+FREE_AIR_SIGNIFICANCE = 3.0
+
+
+def _significant_mean(samples: list[np.ndarray]) -> np.ndarray | None:
+    """The mean of ``samples``, zero where within a few standard errors of zero; None if empty.
+
+    A component within :data:`FREE_AIR_SIGNIFICANCE` standard errors of zero is noise, not an
+    offset.
+    """
+    if not samples:
+        return None
+    values = np.array(samples)
+    mean = values.mean(axis=0)
+    if len(values) > 1:
+        error = values.std(axis=0, ddof=1) / np.sqrt(len(values))
+        mean[np.abs(mean) <= FREE_AIR_SIGNIFICANCE * error] = 0.0
+    return mean
+
 
 #: Gains away from contact: stiff in every direction.
 FREE_GAINS = ImpedanceGains()
@@ -167,6 +189,7 @@ class InsertionFsm:
             self._settle_heights: list[float] = []
             self._drop_threshold = self.config.drop_depth
             self._free_forces: list[float] = []  # upward force at {P} in free air [N]
+            self._free_wrenches: list[np.ndarray] = []  # wrench at {P} well above the plate
 
     def fail(self, reason: str, time: float) -> None:
         """Enter Fail (or Reset while retries remain) with ``reason``."""
@@ -212,7 +235,10 @@ class InsertionFsm:
         c = self.config
         z = kin.position_peg_in_world[2]
         if self._contact_time is None:
-            force_up = float(estimate_wrench(kin.jacobian_peg_in_world, obs.tau_ext)[2])
+            wrench = estimate_wrench(kin.jacobian_peg_in_world, obs.tau_ext)
+            force_up = float(wrench[2])
+            if z > self.p_hole_estimate[2] + FREE_AIR_HEIGHT:
+                self._free_wrenches.append(wrench)
             if self._touching(time, force_up, float(z)):
                 self._contact_time = time
             elif z < self.p_hole_estimate[2] - c.drop_depth:
@@ -247,6 +273,7 @@ class InsertionFsm:
             rpy_d=PEG_DOWN_RPY,
             press_force=c.press_force,
             press_gains=c.press_gains,
+            wrench_free_in_world=_significant_mean(self._free_wrenches[-FREE_AIR_TICKS:]),
         )
         self.strategy.start(context)
         return self._search(time, obs, kin)

@@ -52,6 +52,11 @@ class SearchContext(NamedTuple):
         peg_footprint: The peg's nominal cross-section (:mod:`peg_search.shapes`); None: the round
             peg of ``peg_radius``.
         hole_footprint: The hole's nominal cross-section; None: the round hole of ``hole_radius``.
+        wrench_free_in_world: The mean external wrench at {P} estimated from tau_ext in free air
+            during the approach (force [N], moment [N m], in {W}), each component within three
+            standard errors of zero set to zero (noise): zero for a perfect model and ideal
+            sensing, else what the model's error looks like as an external wrench; None if the
+            approach had no free-air readings.
     """
 
     p_hole_estimate_in_world: np.ndarray
@@ -63,6 +68,7 @@ class SearchContext(NamedTuple):
     press_gains: ImpedanceGains
     peg_footprint: Footprint | None = None
     hole_footprint: Footprint | None = None
+    wrench_free_in_world: np.ndarray | None = None
 
     def press_at(self, xy_in_world: np.ndarray, velocity_xy: np.ndarray | None = None) -> Command:
         """A command that holds {P} at a horizontal position while pressing down."""

@@ -100,20 +100,22 @@ class BeliefConfig:
         seat_still: See ``seat_max_time`` [rad].
         seat_force: Downward force at the centre during a flush seat (at least the press force) [N].
         seat_damping: K_d about the tool x and y axes during a flush seat [N m s/rad].
+        tare: Whether every command takes the free-air wrench of the approach off its feed-forward
+            (:func:`_tared`; no effect with a perfect model and ideal sensing, where it is zero).
         flush_seat: Whether the seat before a push holds roll and pitch with the push's gains, so
             that the face settles flush on a plate that is not level before the reference pose is
             taken (with the press's stiff gains the face stays level and rests on the plate's
             uphill rim, and settling flush during the push reads as a tilt).
     """
 
-    force: float = bounded(15.0, unit="N", low=0.0, low_open=True)
+    force: float = bounded(60.0, unit="N", low=0.0, low_open=True)
     seat_time: float = bounded(0.15, unit="s", low=0.0)
     ramp_time: float = bounded(0.1, unit="s", low=0.0, low_open=True)
     hold_time: float = bounded(0.6, unit="s", low=0.0)
     release_time: float = bounded(0.15, unit="s", low=0.0)
     flat_release_time: float = bounded(0.1, unit="s", low=0.0)
     settle_time: float = bounded(0.1, unit="s", low=0.0)
-    rotational_stiffness: float = bounded(1.0, unit="N m/rad", low=0.0, low_open=True)
+    rotational_stiffness: float = bounded(4.0, unit="N m/rad", low=0.0, low_open=True)
     rotational_damping: float = bounded(0.5, unit="N m s/rad", low=0.0)
     tilt_threshold: float = bounded(math.radians(0.25), unit="rad", low=0.0, low_open=True)
     tilt_release: float = bounded(math.radians(0.15), unit="rad", low=0.0)
@@ -147,6 +149,7 @@ class BeliefConfig:
     max_probes: int = bounded(12, low=1, integer=True)
     keep_belief: bool = True
     flush_seat: bool = True
+    tare: bool = True
     seat_force: float = bounded(15.0, unit="N", low=0.0)
     seat_max_time: float = bounded(1.2, unit="s", low=0.0)
     seat_still: float = bounded(math.radians(0.02), unit="rad", low=0.0)
@@ -212,6 +215,27 @@ def _mean_rotation(rotations: list[np.ndarray]) -> np.ndarray:
         u[:, -1] = -u[:, -1]
         rotation = u @ vt
     return np.asarray(rotation)
+
+
+def _tared(command: Command, wrench_free_in_world: np.ndarray, rotation_peg_to_world: np.ndarray) -> Command:
+    r"""``command`` with the free-air wrench taken off its feed-forward (the model error's tare).
+
+    With the wrench :math:`(f_0, m_0)` that tau_ext showed at {P} in free air (a wrong model's
+    gravity seen as an external wrench) and the feed-forward (f, m) acting at {a}, offset
+    :math:`r_a = R\,{}^P a` from {P}:
+
+    .. math::
+
+        f' = f - f_0, \qquad m' = m - m_0 + r_a \times f_0,
+
+    so that about {P} the arm feels :math:`(f - f_0,\; m + r_a \times f - m_0)`, the commanded wrench
+    less the model's error (tare as a force sensor is zeroed before contact).
+    """
+    force_0, moment_0 = wrench_free_in_world[:3], wrench_free_in_world[3:]
+    offset = rotation_peg_to_world @ command.point_ff_in_peg
+    wrench = command.wrench_ff_in_world
+    tared = np.concatenate([wrench[:3] - force_0, wrench[3:] - moment_0 + np.cross(offset, force_0)])
+    return dataclasses.replace(command, wrench_ff_in_world=tared)
 
 
 class BeliefSearch(SearchStrategy):
@@ -280,7 +304,11 @@ class BeliefSearch(SearchStrategy):
 
     def step(self, time: float, observation: Observation, kinematics: PegKinematics) -> SearchAction:
         """Run the push, settle or Move in progress; decide the next when it ends."""
-        return self._act(time, kinematics)
+        action = self._act(time, kinematics)
+        free = self.context.wrench_free_in_world
+        if not self.config.tare or free is None:
+            return action
+        return action._replace(command=_tared(action.command, free, kinematics.rotation_peg_to_world))
 
     def _act(self, time: float, kinematics: PegKinematics) -> SearchAction:
         if self._failure is not None:
@@ -528,7 +556,7 @@ class BeliefSearch(SearchStrategy):
         self._move = _Move(time, start, direction, stop, command_end, duration)
 
     def _moving(self, time: float, kin: PegKinematics) -> SearchAction:
-        c, ctx = self.config, self.context
+        c = self.config
         move = self._move
         assert move is not None
         xy = kin.position_peg_in_world[:2]
