@@ -21,7 +21,7 @@ from typing import ClassVar
 import numpy as np
 
 from peg_search.control.dynamics import PegKinematics
-from peg_search.control.impedance import Command, ImpedanceGains
+from peg_search.control.impedance import Command, ImpedanceGains, rpy_of
 from peg_search.control.sensing import Observation
 from peg_search.strategies.base import BeliefSnapshot, SearchAction, SearchContext, SearchStrategy
 from peg_search.strategies.belief_model import (
@@ -35,6 +35,9 @@ from peg_search.strategies.tilt import tilt_angle
 from peg_search.validation import bounded, validate
 
 __all__ = ["MOVE", "PROBE", "SETTLE", "BeliefConfig", "BeliefSearch"]
+
+#: FSM ticks over which the seat's face must have stopped turning (0.2 s at 50 Hz) [-].
+_STILL_TICKS = 10
 
 PROBE, SETTLE, MOVE = "Probe", "Settle", "Move"
 
@@ -92,16 +95,27 @@ class BeliefConfig:
             the search fails [-].
         max_probes: Pushes allowed per approach before the search fails [-].
         keep_belief: Whether a re-approach after Reset (``--retries``) keeps b.
+        seat_max_time: Longest seat: it goes on past ``seat_time`` while the face turns by more than
+            ``seat_still`` within 0.2 s (``flush_seat`` only) [s].
+        seat_still: See ``seat_max_time`` [rad].
+        seat_force: Downward force at the centre during a flush seat (at least the press force) [N].
+        seat_damping: K_d about the tool x and y axes during a flush seat [N m s/rad].
+        tare: Whether every command takes the free-air wrench of the approach off its feed-forward
+            (:func:`_tared`; no effect with a perfect model and ideal sensing, where it is zero).
+        flush_seat: Whether the seat before a push holds roll and pitch with the push's gains, so
+            that the face settles flush on a plate that is not level before the reference pose is
+            taken (with the press's stiff gains the face stays level and rests on the plate's
+            uphill rim, and settling flush during the push reads as a tilt).
     """
 
-    force: float = bounded(15.0, unit="N", low=0.0, low_open=True)
+    force: float = bounded(60.0, unit="N", low=0.0, low_open=True)
     seat_time: float = bounded(0.15, unit="s", low=0.0)
     ramp_time: float = bounded(0.1, unit="s", low=0.0, low_open=True)
     hold_time: float = bounded(0.6, unit="s", low=0.0)
     release_time: float = bounded(0.15, unit="s", low=0.0)
     flat_release_time: float = bounded(0.1, unit="s", low=0.0)
     settle_time: float = bounded(0.1, unit="s", low=0.0)
-    rotational_stiffness: float = bounded(1.0, unit="N m/rad", low=0.0, low_open=True)
+    rotational_stiffness: float = bounded(4.0, unit="N m/rad", low=0.0, low_open=True)
     rotational_damping: float = bounded(0.5, unit="N m s/rad", low=0.0)
     tilt_threshold: float = bounded(math.radians(0.25), unit="rad", low=0.0, low_open=True)
     tilt_release: float = bounded(math.radians(0.15), unit="rad", low=0.0)
@@ -134,6 +148,12 @@ class BeliefConfig:
     rule_out: float = bounded(-20.0, high=0.0, high_open=True)
     max_probes: int = bounded(12, low=1, integer=True)
     keep_belief: bool = True
+    flush_seat: bool = True
+    tare: bool = True
+    seat_force: float = bounded(15.0, unit="N", low=0.0)
+    seat_max_time: float = bounded(1.2, unit="s", low=0.0)
+    seat_still: float = bounded(math.radians(0.02), unit="rad", low=0.0)
+    seat_damping: float = bounded(0.1, unit="N m s/rad", low=0.0)
 
     def __post_init__(self) -> None:
         validate(self)
@@ -197,6 +217,27 @@ def _mean_rotation(rotations: list[np.ndarray]) -> np.ndarray:
     return np.asarray(rotation)
 
 
+def _tared(command: Command, wrench_free_in_world: np.ndarray, rotation_peg_to_world: np.ndarray) -> Command:
+    r"""``command`` with the free-air wrench taken off its feed-forward (the model error's tare).
+
+    With the wrench :math:`(f_0, m_0)` that tau_ext showed at {P} in free air (a wrong model's
+    gravity seen as an external wrench) and the feed-forward (f, m) acting at {a}, offset
+    :math:`r_a = R\,{}^P a` from {P}:
+
+    .. math::
+
+        f' = f - f_0, \qquad m' = m - m_0 + r_a \times f_0,
+
+    so that about {P} the arm feels :math:`(f - f_0,\; m + r_a \times f - m_0)`, the commanded wrench
+    less the model's error (tare as a force sensor is zeroed before contact).
+    """
+    force_0, moment_0 = wrench_free_in_world[:3], wrench_free_in_world[3:]
+    offset = rotation_peg_to_world @ command.point_ff_in_peg
+    wrench = command.wrench_ff_in_world
+    tared = np.concatenate([wrench[:3] - force_0, wrench[3:] - moment_0 + np.cross(offset, force_0)])
+    return dataclasses.replace(command, wrench_ff_in_world=tared)
+
+
 class BeliefSearch(SearchStrategy):
     """Probe, Settle and Move on a belief that keeps every observation (``docs/belief.md``).
 
@@ -232,6 +273,7 @@ class BeliefSearch(SearchStrategy):
             )
             self._start_xy = centre
         self._peg_centre = centre
+        self._plate = context  # the context with the orientation of the plate's face, once seen
         self._drop_radius = c.drop_fraction * (context.hole_radius - context.peg_radius)
         self._push: _Push | None = None
         self._move: _Move | None = None
@@ -248,6 +290,11 @@ class BeliefSearch(SearchStrategy):
                 c.rotational_damping,
                 gains.damping_rotation_in_tool[2],
             ),
+        )
+        self._seat_force = max(context.press_force, c.seat_force) if c.flush_seat else context.press_force
+        self._seat_gains = dataclasses.replace(
+            self._tilt_gains,
+            damping_rotation_in_tool=(c.seat_damping, c.seat_damping, gains.damping_rotation_in_tool[2]),
         )
         self._decide(0.0)
 
@@ -277,16 +324,20 @@ class BeliefSearch(SearchStrategy):
 
     def step(self, time: float, observation: Observation, kinematics: PegKinematics) -> SearchAction:
         """Run the push, settle or Move in progress; decide the next when it ends."""
-        return self._act(time, kinematics)
+        action = self._act(time, kinematics)
+        free = self.context.wrench_free_in_world
+        if not self.config.tare or free is None:
+            return action
+        return action._replace(command=_tared(action.command, free, kinematics.rotation_peg_to_world))
 
     def _act(self, time: float, kinematics: PegKinematics) -> SearchAction:
         if self._failure is not None:
-            return SearchAction(PROBE, self.context.press_at(self._peg_centre), self._failure)
+            return SearchAction(PROBE, self._plate.press_at(self._peg_centre), self._failure)
         if self._push is not None:
             return self._probe(time, kinematics)
         if self._settle_until is not None:
             if time < self._settle_until:
-                return SearchAction(SETTLE, self.context.press_at(self._peg_centre))
+                return SearchAction(SETTLE, self._plate.press_at(self._peg_centre))
             self._settle_until = None
             self._begin_move(time, kinematics)
         return self._moving(time, kinematics)
@@ -370,15 +421,32 @@ class BeliefSearch(SearchStrategy):
         push = self._push
         assert push is not None
         t = time - push.t_start - c.seat_time
+        if t >= 0.0 and not push.referenced and c.flush_seat and time - push.t_start < c.seat_max_time:
+            # The seat goes on while the face still turns (settling flush on a plate that is not
+            # level): the push starts from a face at rest.
+            recent = push.rotations_seat[-_STILL_TICKS:]
+            if len(recent) < _STILL_TICKS or max(tilt_angle(r, recent[-1]) for r in recent) > c.seat_still:
+                push.t_start = time - c.seat_time - 1e-9
+                t = -1e-9
+                del push.positions_seat[:-_STILL_TICKS], push.rotations_seat[:-_STILL_TICKS]
         if t < 0.0:
             if t >= -0.5 * c.seat_time or not push.positions_seat:
                 push.positions_seat.append(kin.position_peg_in_world.copy())
                 push.rotations_seat.append(kin.rotation_peg_to_world.copy())
-            return SearchAction(PROBE, ctx.press_at(self._peg_centre))
+            seat = self._plate.press_at(self._peg_centre)
+            if c.flush_seat:  # compliant roll and pitch: the face settles flush on the plate
+                seat = dataclasses.replace(
+                    seat,
+                    gains=self._seat_gains,
+                    wrench_ff_in_world=np.array([0.0, 0.0, -self._seat_force, 0.0, 0.0, 0.0]),
+                )
+            return SearchAction(PROBE, seat)
         if not push.referenced:
             push.position_reference = np.mean(push.positions_seat, axis=0)
             push.rotation_reference = _mean_rotation(push.rotations_seat)
             push.referenced = True
+            if c.flush_seat:  # the face lies flush: hold the plate's orientation from now on
+                self._plate = self._plate._replace(rpy_d=rpy_of(push.rotation_reference))
             if len(push.positions_seat) > 3:
                 # White noise from second differences (variance 6 sigma^2): blind to smooth motion.
                 curvature = np.diff(np.array(push.positions_seat), n=2, axis=0)
@@ -408,7 +476,7 @@ class BeliefSearch(SearchStrategy):
         hold = not releasing and t >= c.ramp_time
         # The centre press hands over to the rim force (and back in the release), so that it does not
         # hold the peg against tilting.
-        centre_force = 0.0 if hold else ctx.press_force * max(0.0, 1.0 - rim_force / c.force)
+        centre_force = 0.0 if hold else self._seat_force * max(0.0, 1.0 - rim_force / c.force)
         point_in_peg = push.rotation_reference.T @ rim_in_world
         force = rim_force + centre_force
         point_in_peg = point_in_peg * (rim_force / force) if force > 0.0 else point_in_peg
@@ -418,7 +486,7 @@ class BeliefSearch(SearchStrategy):
             PROBE,
             Command(
                 position,
-                ctx.rpy_d,
+                self._plate.rpy_d,
                 gains,
                 wrench_ff_in_world=np.array([0.0, 0.0, -force, 0.0, 0.0, 0.0]),
                 point_ff_in_peg=point_in_peg,
@@ -467,6 +535,13 @@ class BeliefSearch(SearchStrategy):
         self._push = None
         centre = push.position_reference[:2].copy()
         line = self._fit(push) if push.tilted else None
+        if line is not None and line.offset >= ctx.peg_radius * math.cos(push.angle - line.normal_angle) - (
+            0.5 * c.tilt_margin
+        ):
+            # A line through (or beyond) the pushed rim point is no chord: the peg pivoted about
+            # the point it was pushed at (the face settling, not a tilt into the hole), so the
+            # point is supported: o_s.
+            line = None
         observation = PushObservation(
             centre,
             push.angle,
@@ -501,7 +576,7 @@ class BeliefSearch(SearchStrategy):
         self._move = _Move(time, start, direction, stop, command_end, duration)
 
     def _moving(self, time: float, kin: PegKinematics) -> SearchAction:
-        c, ctx = self.config, self.context
+        c = self.config
         move = self._move
         assert move is not None
         xy = kin.position_peg_in_world[:2]
@@ -522,9 +597,9 @@ class BeliefSearch(SearchStrategy):
                 if move.held_xy is not None
                 else move.start_xy + move.command_end * move.direction
             )
-            return SearchAction(MOVE, ctx.press_at(target))
+            return SearchAction(MOVE, self._plate.press_at(target))
         tau = min((time - move.t_start) / move.duration, 1.0)
         s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
         ds = 30.0 * tau**2 * (1.0 - tau) ** 2 / move.duration
         target = move.start_xy + move.command_end * s * move.direction
-        return SearchAction(MOVE, ctx.press_at(target, move.command_end * ds * move.direction))
+        return SearchAction(MOVE, self._plate.press_at(target, move.command_end * ds * move.direction))
