@@ -31,6 +31,12 @@ from peg_search.strategies.belief_model import (
     TiltLine,
     fit_tilt_line,
 )
+from peg_search.strategies.polygon_model import (
+    BoxMoveObservation,
+    FootprintBelief,
+    PolygonPushObservation,
+    boundary_points,
+)
 from peg_search.strategies.tilt import tilt_angle
 from peg_search.validation import bounded, validate
 
@@ -156,6 +162,7 @@ class _Push:
 
     angle: float
     t_start: float
+    point_in_world: np.ndarray | None = None
     positions_seat: list[np.ndarray] = field(default_factory=list)
     rotations_seat: list[np.ndarray] = field(default_factory=list)
     position_reference: np.ndarray = field(default_factory=lambda: np.zeros(3))
@@ -220,17 +227,27 @@ class BeliefSearch(SearchStrategy):
         self.attempts += 1
         centre = context.position_start_in_world[:2].copy()
         keep = c.keep_belief and self.belief is not None and self.belief.plausible(c.rule_out)
+        peg, hole = context.peg_footprint, context.hole_footprint
+        self._polygon = peg is not None and hole is not None and peg.shape != "round"
         if not keep:
-            self.belief = GridBelief(
-                centre,
-                context.hole_radius - context.peg_radius,
-                context.hole_radius + context.peg_radius,
-                c.grid_step,
-                c.refine_step,
-            )
+            if peg is not None and hole is not None and self._polygon:
+                self.belief = FootprintBelief.over(centre, peg, hole, c.grid_step, c.refine_step)
+            else:
+                self.belief = GridBelief(
+                    centre,
+                    context.hole_radius - context.peg_radius,
+                    context.hole_radius + context.peg_radius,
+                    c.grid_step,
+                    c.refine_step,
+                )
             self._start_xy = centre
         self._peg_centre = centre
-        self._drop_radius = c.drop_fraction * (context.hole_radius - context.peg_radius)
+        if peg is not None and hole is not None and self._polygon:
+            # The aligned peg drops once its centre is within half the clearance on each axis.
+            half_clearance = min(b - a for a, b in zip(peg.half_size_xy, hole.half_size_xy, strict=True))
+            self._drop_radius = c.drop_fraction * half_clearance
+        else:
+            self._drop_radius = c.drop_fraction * (context.hole_radius - context.peg_radius)
         self._push: _Push | None = None
         self._move: _Move | None = None
         self._settle_until: float | None = None
@@ -289,8 +306,11 @@ class BeliefSearch(SearchStrategy):
         if self._probes >= c.max_probes:
             self._failure = f"no drop after {self._probes} pushes on this approach"
             return
-        angles = c.first_angle + 2.0 * math.pi * np.arange(c.n_angles) / c.n_angles
         self._probes += 1
+        if isinstance(belief, FootprintBelief):
+            self._push = self._polygon_push(belief, time)
+            return
+        angles = c.first_angle + 2.0 * math.pi * np.arange(c.n_angles) / c.n_angles
         if not belief.observations:  # b_0 is uniform in direction: every angle is as good
             self._push = _Push(float(angles[0]), time)
             return
@@ -304,6 +324,18 @@ class BeliefSearch(SearchStrategy):
             c.lapse,
         )
         self._push = _Push(float(angles[int(np.argmax(p_tilt))]), time)
+
+    def _polygon_push(self, belief: FootprintBelief, time: float) -> _Push:
+        """The push at the boundary point (a vertex or one of ``n_angles`` along the edges) likeliest to tilt."""
+        c = self.config
+        points = boundary_points(
+            belief.peg_footprint.vertices_xy, c.n_angles, c.first_angle / (2.0 * math.pi)
+        )
+        w, p, _ = belief.push_tilt_probabilities(
+            self._peg_centre, points, c.tilt_margin, c.tilt_width, c.lapse
+        )
+        q = points[int(np.argmax(w @ p))]
+        return _Push(math.atan2(q[1], q[0]), time, np.array([q[0], q[1], 0.0]))
 
     def _line_spread(self, start_xy: np.ndarray) -> tuple[np.ndarray, float, float]:
         """The Move's line from ``start_xy`` through b's mode, and b along it.
@@ -335,11 +367,19 @@ class BeliefSearch(SearchStrategy):
         fine = self.belief.mass_within(self._mode, self._drop_radius)
         return max(fine, self._line_spread(self._peg_centre)[2])
 
-    def _observe(self, observation: PushObservation | MoveObservation, time: float) -> None:
+    def _observe(
+        self,
+        observation: PushObservation | PolygonPushObservation | MoveObservation | BoxMoveObservation,
+        time: float,
+    ) -> None:
         assert self.belief is not None
         self.belief.update(observation)
         self._decide(time)
-        if isinstance(observation, PushObservation) and observation.tilted and self._push is not None:
+        if (
+            isinstance(observation, PushObservation | PolygonPushObservation)
+            and observation.tilted
+            and self._push is not None
+        ):
             # After a tilt the peg needs time to sit flat again before the next reference pose.
             self._push.t_start += self.config.settle_time
 
@@ -363,7 +403,10 @@ class BeliefSearch(SearchStrategy):
                 # White noise from second differences (variance 6 sigma^2): blind to smooth motion.
                 curvature = np.diff(np.array(push.positions_seat), n=2, axis=0)
                 push.position_noise = float(np.sqrt(np.mean(curvature**2) / 6.0))
-        rim_in_world = ctx.peg_radius * np.array([math.cos(push.angle), math.sin(push.angle), 0.0])
+        if push.point_in_world is None:
+            rim_in_world = ctx.peg_radius * np.array([math.cos(push.angle), math.sin(push.angle), 0.0])
+        else:
+            rim_in_world = push.point_in_world
         if push.t_release is None:
             self._detect(push, t, kin, rim_in_world)
             if push.tilted and push.filtered >= c.release_tilt and push.line is None:
@@ -447,12 +490,7 @@ class BeliefSearch(SearchStrategy):
         self._push = None
         centre = push.position_reference[:2].copy()
         line = self._fit(push) if push.tilted else None
-        observation = PushObservation(
-            centre,
-            push.angle,
-            line,
-            ctx.peg_radius,
-            ctx.hole_radius,
+        terms = (
             c.tilt_margin,
             c.tilt_width,
             c.lapse,
@@ -461,6 +499,15 @@ class BeliefSearch(SearchStrategy):
             c.offset_bias,
             c.outlier,
         )
+        observation: PushObservation | PolygonPushObservation
+        peg, hole = ctx.peg_footprint, ctx.hole_footprint
+        if push.point_in_world is not None and peg is not None and hole is not None:
+            point = push.point_in_world[:2].copy()
+            observation = PolygonPushObservation(
+                centre, point, line, peg.vertices_xy, hole.vertices_xy, *terms
+            )
+        else:
+            observation = PushObservation(centre, push.angle, line, ctx.peg_radius, ctx.hole_radius, *terms)
         self._observe(observation, time)
 
     def _gains_in_release(self, progress: float) -> ImpedanceGains:
@@ -494,8 +541,9 @@ class BeliefSearch(SearchStrategy):
             if time - move.t_stopped >= c.dwell_time:
                 self._move = None
                 self._peg_centre = xy.copy()
-                observation = MoveObservation(np.array(move.path), self._drop_radius, c.drop_width, c.miss)
-                self._observe(observation, time)
+                path = np.array(move.path)
+                move_type = BoxMoveObservation if self._polygon else MoveObservation
+                self._observe(move_type(path, self._drop_radius, c.drop_width, c.miss), time)
                 return self._act(time, kin)
             target = (
                 move.held_xy

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 import pinocchio as pin
@@ -27,6 +28,7 @@ __all__ = [
     "TiltLine",
     "chord_offset",
     "fit_tilt_line",
+    "tilt_log_likelihood",
     "tilt_probability",
 ]
 
@@ -205,6 +207,40 @@ def fit_tilt_line(
     return TiltLine(math.atan2(normal[1], normal[0]), offset, angle_std, offset_std, float(angles.max()), n)
 
 
+def tilt_log_likelihood(
+    p_tilt: np.ndarray,
+    normal_angle: np.ndarray,
+    offset: np.ndarray,
+    line: TiltLine,
+    sigmas: tuple[np.ndarray | float, np.ndarray | float],
+    offset_bias: float,
+    outlier: float,
+) -> np.ndarray:
+    """The log-likelihood log p(o_t | h) from the tilt probability and the line each hypothesis predicts.
+
+    .. math::
+
+        \\log p(o_t \\mid h) = \\log P(o_t \\mid h) + \\log\\!\\Big(\\exp\\!\\Big(-\\tfrac12 \\Big[
+        \\big(\\tfrac{\\angle \\hat n(h) - \\alpha}{\\sigma_\\alpha}\\big)^2
+        + \\big(\\tfrac{a(h) + \\beta - a_m}{\\sigma_a}\\big)^2\\Big]\\Big) + \\epsilon\\Big)
+
+    (paper Sec. IV-B, eq. (6), made a likelihood; the angle difference wrapped to (-pi, pi]).
+
+    Args:
+        p_tilt: P(o_t | h), shape (n,).
+        normal_angle: The predicted line's normal direction [rad], shape (n,).
+        offset: The predicted line's offset a(h) from the peg centre [m], shape (n,).
+        line: The fitted line (alpha, a_m).
+        sigmas: (sigma_alpha [rad], sigma_a [m]), scalars or shape (n,).
+        offset_bias: beta [m].
+        outlier: epsilon [-].
+    """
+    angle_error = np.angle(np.exp(1j * (normal_angle - line.normal_angle)))
+    offset_error = offset + offset_bias - line.offset
+    chi2 = (angle_error / sigmas[0]) ** 2 + (offset_error / sigmas[1]) ** 2
+    return np.log(np.maximum(p_tilt, 1e-300)) + np.log(np.exp(-0.5 * chi2) + outlier + 1e-300)
+
+
 @dataclass(frozen=True)
 class PushObservation:
     """One rim push a_f(phi) and what it gave: o_s (no tilt) or o_t (a tilt about ``line``).
@@ -273,12 +309,15 @@ class PushObservation:
         line = self.line
         sigma_angle = np.sqrt(line.angle_std**2 + self.angle_floor**2 + (blur / np.maximum(d, 1e-4)) ** 2)
         sigma_offset = math.sqrt(line.offset_std**2 + self.offset_floor**2 + (0.5 * blur) ** 2)
-        angle_error = np.angle(np.exp(1j * (np.arctan2(v[:, 1], v[:, 0]) - self.line.normal_angle)))
-        offset_error = (
-            chord_offset(d, self.peg_radius, self.hole_radius) + self.offset_bias - self.line.offset
+        return tilt_log_likelihood(
+            p_tilt,
+            np.arctan2(v[:, 1], v[:, 0]),
+            chord_offset(d, self.peg_radius, self.hole_radius),
+            line,
+            (sigma_angle, sigma_offset),
+            self.offset_bias,
+            self.outlier,
         )
-        chi2 = (angle_error / sigma_angle) ** 2 + (offset_error / sigma_offset) ** 2
-        return np.log(np.maximum(p_tilt, 1e-300)) + np.log(np.exp(-0.5 * chi2) + self.outlier + 1e-300)
 
 
 @dataclass(frozen=True)
@@ -325,7 +364,11 @@ class MoveObservation:
         return np.log(1.0 - (1.0 - self.miss) / (1.0 + np.exp(-z)))
 
 
-Observation = PushObservation | MoveObservation
+class Observation(Protocol):
+    """What the belief is updated with: any model with a vectorised log-likelihood."""
+
+    def log_likelihood(self, hole_xy_in_world: np.ndarray, blur: float = 0.0) -> np.ndarray:
+        """The log-likelihood log p(o | h) of hypotheses h, shape (n, 2) [m]; ``blur`` widens it for a grid cell [m]."""
 
 
 @dataclass

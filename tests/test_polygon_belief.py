@@ -1,0 +1,119 @@
+"""The belief's polygon models: the support chord against brute force, the noiseless MAP, the Move's box."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.spatial import ConvexHull
+
+from peg_search.shapes import footprint
+from peg_search.strategies import BeliefConfig
+from peg_search.strategies.belief_model import TiltLine
+from peg_search.strategies.polygon_model import (
+    BoxMoveObservation,
+    FootprintBelief,
+    PolygonPushObservation,
+    boundary_points,
+    box_distance,
+    partial_overlap,
+    support_chord,
+)
+
+SHAPES = {"square": (0.020, 0.020), "rect": (0.020, 0.030)}
+CLEARANCE = 0.001
+
+
+def _random_displacements(peg, hole, n, seed):
+    rng = np.random.default_rng(seed)
+    reach = np.add(peg.half_size_xy, hole.half_size_xy)
+    v = rng.uniform(-reach, reach, (8 * n, 2))
+    return v[partial_overlap(peg.vertices_xy, hole.vertices_xy, v)][:n]
+
+
+@pytest.mark.parametrize("shape", ["square", "rect"])
+def test_support_chord_matches_brute_force(shape):
+    """Sampled face minus the hole, its hull, pushes in or out of it: the chord says the same."""
+    peg = footprint(shape, SHAPES[shape])
+    hole = peg.grown(CLEARANCE)
+    step = 1e-4
+    hx, hy = peg.half_size_xy
+    gx, gy = np.meshgrid(np.arange(-hx, hx + step / 2, step), np.arange(-hy, hy + step / 2, step))
+    face = np.stack([gx.ravel(), gy.ravel()], axis=1)
+    pushes = boundary_points(peg.vertices_xy, 120)
+    v = _random_displacements(peg, hole, 25, seed=4)
+    n_hat, offset, _ = support_chord(peg.vertices_xy, hole.vertices_xy, v)
+    tilting = 0
+    for vi, ni, ai in zip(v, n_hat, offset, strict=True):
+        over_hole = np.all(np.abs(face - vi) < hole.half_size_xy, axis=1)
+        hull = ConvexHull(face[~over_hole])
+        beyond = pushes @ hull.equations[:, :2].T + hull.equations[:, 2]  # > 0 outside a facet
+        outside = beyond.max(axis=1) > 1e-9
+        s = pushes @ ni - ai
+        clear = np.abs(s) > 2 * step
+        np.testing.assert_array_equal(outside[clear], s[clear] > 0.0)
+        # The facet each tilting push lies beyond is the chord, to the sampling's resolution.
+        for j in np.flatnonzero(outside & clear):
+            facet = hull.points[hull.simplices[int(np.argmax(beyond[j]))]]
+            np.testing.assert_allclose(facet @ ni - ai, 0.0, atol=1.5 * step)
+            tilting += 1
+    assert tilting > 100
+
+
+def _exact_push(peg, hole, v, config):
+    """An exact o_t of v at the boundary point farthest past its chord (None if no push would confirm)."""
+    n_hat, offset, _ = support_chord(peg.vertices_xy, hole.vertices_xy, v[None])
+    points = boundary_points(peg.vertices_xy, config.n_angles)
+    s = points @ n_hat[0] - offset[0]
+    if s.max() < config.tilt_margin + 3.0 * config.tilt_width:
+        return None, n_hat[0]
+    line = TiltLine(math.atan2(n_hat[0, 1], n_hat[0, 0]), float(offset[0]), 0.0, 0.0, 0.01, 10)
+    observation = PolygonPushObservation(
+        np.zeros(2), points[int(np.argmax(s))], line, peg.vertices_xy, hole.vertices_xy,
+        config.tilt_margin, config.tilt_width, config.lapse, config.angle_floor, config.offset_floor,
+    )  # fmt: skip
+    return observation, n_hat[0]
+
+
+@pytest.mark.parametrize("shape", ["square", "rect"])
+def test_noiseless_map_is_within_a_tenth_of_a_millimetre(shape):
+    """One exact o_t: the mode within 0.1 mm along the chord's normal, and across it unless the chord is an edge's.
+
+    A chord parallel to an edge (the hole offset along one axis by less than half the clearance)
+    says nothing about the other coordinate, which b_0 already holds within half the clearance.
+    """
+    peg = footprint(shape, SHAPES[shape])
+    hole = peg.grown(CLEARANCE)
+    config = BeliefConfig()
+    checked = 0
+    for v in _random_displacements(peg, hole, 12, seed=5):
+        observation, n_hat = _exact_push(peg, hole, v, config)
+        if observation is None:
+            continue
+        belief = FootprintBelief.over(np.zeros(2), peg, hole, config.grid_step, config.refine_step)
+        belief.update(observation)
+        error = belief.mode() - v
+        assert abs(error @ n_hat) < 1e-4
+        if np.abs(n_hat).min() > 1e-6:
+            assert np.linalg.norm(error) < 1e-4
+        else:
+            assert np.abs(error).max() < 0.5 * CLEARANCE + 1e-4
+        checked += 1
+    assert checked >= 8
+
+
+def test_a_move_without_a_drop_removes_the_box_around_its_path():
+    """The L-infinity distance to a path is the sampled one's; hypotheses under the path lose weight."""
+    rng = np.random.default_rng(6)
+    path = np.cumsum(rng.normal(0.0, 0.002, (6, 2)), axis=0)
+    near = path[rng.integers(0, 6, 100)] + rng.uniform(-0.0004, 0.0004, (100, 2))
+    points = np.concatenate([rng.uniform(-0.01, 0.01, (200, 2)), near])
+    t = np.linspace(0.0, 1.0, 2001)[:, None, None]
+    dense = (path[:-1][None] + t * np.diff(path, axis=0)[None]).reshape(-1, 2)
+    brute = np.abs(points[:, None, :] - dense[None]).max(axis=2).min(axis=1)
+    np.testing.assert_allclose(box_distance(points, path), brute, atol=2e-6)
+    observation = BoxMoveObservation(path, 0.0003, 5e-5, 0.05)
+    expected = np.log(1.0 - 0.95 / (1.0 + np.exp(-(0.0003 - brute) / 5e-5)))
+    np.testing.assert_allclose(observation.log_likelihood(points), expected, atol=0.05)
+    assert (expected < math.log(0.1)).sum() > 20 and (expected > -1e-6).sum() > 100  # both kinds are there
