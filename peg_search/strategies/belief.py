@@ -299,7 +299,10 @@ class BeliefSearch(SearchStrategy):
                 f"belief empty: every hypothesis ruled out after {len(belief.observations)} observations"
             )
             return
-        self._mode = belief.mode()
+        if isinstance(belief, FootprintBelief):
+            self._mode = belief.drop_target(self._drop_radius)
+        else:
+            self._mode = belief.mode()
         if belief.observations and self._drop_probability() >= c.move_confidence:
             self._settle_until = time + c.settle_time
             return

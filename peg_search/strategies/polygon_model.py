@@ -402,6 +402,50 @@ class FootprintBelief(GridBelief):
         inside = np.max(np.abs(rel), axis=1) <= radius
         return local * float(p[inside].sum() / p.sum())
 
+    def drop_target(self, radius: float, window: float = 0.0012) -> np.ndarray:
+        """The point whose drop square holds the most of b: where a Move should stop [m], shape (2,).
+
+        A tilt about a chord parallel to an edge fixes one coordinate only; the other is spread
+        over the half-clearance band, so b's mode may lie anywhere on it, at its end too. The
+        target maximises
+
+        .. math::
+
+            P(o_i \\mid x) = \\int b(h)\\,[\\,|h - x|_\\infty \\le \\rho\\,]\\,dh
+
+        on a fine grid (spacing :math:`\\rho / 8`) within ``window`` of the mode, from the
+        unblurred posterior; among the targets within :math:`10^{-6}` of the best, the nearest the
+        mode.
+
+        Args:
+            radius: rho, the drop square's half-size [m].
+            window: Half-size of the square searched about the mode [m].
+        """
+        best = self.mode()
+        if not self.observations:
+            return best
+        step = max(self.refine_step, radius / 8.0)
+        n = math.ceil(window / step)
+        axis = np.arange(-n, n + 1) * step
+        x, y = np.meshgrid(axis, axis, indexing="ij")
+        rel = np.stack([x.ravel(), y.ravel()], axis=1)
+        log_p = self.log_posterior(best + rel)
+        if not np.isfinite(log_p).any():
+            return best
+        p = np.exp(log_p - log_p.max()).reshape(2 * n + 1, 2 * n + 1)
+        k = int(radius / step)
+        cumulative = np.pad(np.cumsum(np.cumsum(p, axis=0), axis=1), ((1, 0), (1, 0)))
+        low = np.clip(np.arange(2 * n + 1) - k, 0, 2 * n + 1)
+        high = np.clip(np.arange(2 * n + 1) + k + 1, 0, 2 * n + 1)
+        box = (
+            cumulative[high][:, high]
+            - cumulative[low][:, high]
+            - cumulative[high][:, low]
+            + cumulative[low][:, low]
+        ).ravel()
+        near_best = np.flatnonzero(box >= (1.0 - 1e-6) * box.max())
+        return best + rel[near_best[int(np.argmin(np.hypot(rel[near_best, 0], rel[near_best, 1])))]]
+
     def push_tilt_probabilities(
         self,
         peg_centre_xy_in_world: np.ndarray,
