@@ -17,6 +17,7 @@ from peg_search.strategies.polygon_model import (
     PolygonPushObservation,
     boundary_points,
     box_distance,
+    clipped_chord,
     partial_overlap,
     support_chord,
 )
@@ -29,7 +30,7 @@ def _random_displacements(peg, hole, n, seed):
     rng = np.random.default_rng(seed)
     reach = np.add(peg.half_size_xy, hole.half_size_xy)
     v = rng.uniform(-reach, reach, (8 * n, 2))
-    return v[partial_overlap(peg.vertices_xy, hole.vertices_xy, v)][:n]
+    return v[partial_overlap(peg, hole, v)][:n]
 
 
 @pytest.mark.parametrize("shape", ["square", "rect"])
@@ -43,7 +44,12 @@ def test_support_chord_matches_brute_force(shape):
     face = np.stack([gx.ravel(), gy.ravel()], axis=1)
     pushes = boundary_points(peg.vertices_xy, 120)
     v = _random_displacements(peg, hole, 25, seed=4)
-    n_hat, offset, _ = support_chord(peg.vertices_xy, hole.vertices_xy, v)
+    n_hat, offset, length = support_chord(peg, hole, v)
+    # The closed form for rectangles is the general clipping's answer.
+    for mine, general in zip(
+        (n_hat, offset, length), clipped_chord(peg.vertices_xy, hole.vertices_xy, v), strict=True
+    ):
+        np.testing.assert_allclose(mine, general, atol=1e-12)
     tilting = 0
     for vi, ni, ai in zip(v, n_hat, offset, strict=True):
         over_hole = np.all(np.abs(face - vi) < hole.half_size_xy, axis=1)
@@ -63,14 +69,14 @@ def test_support_chord_matches_brute_force(shape):
 
 def _exact_push(peg, hole, v, config):
     """An exact o_t of v at the boundary point farthest past its chord (None if no push would confirm)."""
-    n_hat, offset, _ = support_chord(peg.vertices_xy, hole.vertices_xy, v[None])
+    n_hat, offset, _ = support_chord(peg, hole, v[None])
     points = boundary_points(peg.vertices_xy, config.n_angles)
     s = points @ n_hat[0] - offset[0]
     if s.max() < config.tilt_margin + 3.0 * config.tilt_width:
         return None, n_hat[0]
     line = TiltLine(math.atan2(n_hat[0, 1], n_hat[0, 0]), float(offset[0]), 0.0, 0.0, 0.01, 10)
     observation = PolygonPushObservation(
-        np.zeros(2), points[int(np.argmax(s))], line, peg.vertices_xy, hole.vertices_xy,
+        np.zeros(2), points[int(np.argmax(s))], line, peg, hole,
         config.tilt_margin, config.tilt_width, config.lapse, config.angle_floor, config.offset_floor,
     )  # fmt: skip
     return observation, n_hat[0]

@@ -506,9 +506,7 @@ class BeliefSearch(SearchStrategy):
         peg, hole = ctx.peg_footprint, ctx.hole_footprint
         if push.point_in_world is not None and peg is not None and hole is not None:
             point = push.point_in_world[:2].copy()
-            observation = PolygonPushObservation(
-                centre, point, line, peg.vertices_xy, hole.vertices_xy, *terms
-            )
+            observation = PolygonPushObservation(centre, point, line, peg, hole, *terms)
         else:
             observation = PushObservation(centre, push.angle, line, ctx.peg_radius, ctx.hole_radius, *terms)
         self._observe(observation, time)

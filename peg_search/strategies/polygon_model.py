@@ -25,6 +25,7 @@ the likelihoods of a push and of a Move that ended without a drop.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -38,7 +39,10 @@ __all__ = [
     "FootprintBelief",
     "PolygonPushObservation",
     "boundary_points",
+    "box_distance",
+    "clipped_chord",
     "partial_overlap",
+    "simplify_path",
     "support_chord",
     "tilt_probability_at",
 ]
@@ -60,10 +64,10 @@ def _half_planes(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return normal, np.einsum("ij,ij->i", normal, start)
 
 
-def support_chord(
+def clipped_chord(
     peg_vertices: np.ndarray, hole_vertices: np.ndarray, hole_xy_in_peg: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The chord the peg tilts about, for each displacement v = h - c.
+    """The chord the peg tilts about, for each displacement v = h - c, for any convex polygons.
 
     Each edge :math:`A_i + t D_i` (:math:`t \\in [0, 1]`) of the peg's boundary is clipped against
     the hole's half-planes :math:`N_j \\cdot x \\le e_j` shifted by v (Cyrus-Beck):
@@ -116,17 +120,72 @@ def support_chord(
     return n_hat, a, np.where(ok, length, 0.0)
 
 
-def partial_overlap(
-    peg_vertices: np.ndarray, hole_vertices: np.ndarray, hole_xy_in_peg: np.ndarray
-) -> np.ndarray:
+def _is_box(shape: Footprint) -> bool:
+    return shape.shape in ("square", "rect")
+
+
+def _box_chord(peg: Footprint, hole: Footprint, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`clipped_chord` in closed form for an axis-aligned rectangle over an axis-aligned hole.
+
+    In the quadrant of v (reflected to :math:`u = |v|`), with :math:`p = u - b` the hole's near
+    edges and a, b the half-sizes: when the hole spans the peg's whole height (:math:`p_y \\le
+    -a_y`) the chord is the edge-parallel line :math:`x = p_x` (likewise in y); when it spans
+    neither width, it runs from :math:`(p_x, a_y)` to :math:`(a_x, p_y)`:
+
+    .. math::
+
+        \\hat n \\propto (a_y - p_y,\\ a_x - p_x), \\qquad a = \\hat n \\cdot (p_x, a_y).
+    """
+    (ax, ay), (bx, by) = peg.half_size_xy, hole.half_size_xy
+    sign = np.where(v >= 0.0, 1.0, -1.0)
+    u = np.abs(v)
+    px, py = u[:, 0] - bx, u[:, 1] - by
+    spans_x, spans_y = px <= -ax, py <= -ay
+    nx, ny = ay - py, ax - px
+    length = np.hypot(nx, ny)
+    scale = 1.0 / np.maximum(length, 1e-12)
+    nx, ny, a = nx * scale, ny * scale, (nx * px + ny * ay) * scale
+    nx = np.where(spans_y, 1.0, np.where(spans_x, 0.0, nx))
+    ny = np.where(spans_y, 0.0, np.where(spans_x, 1.0, ny))
+    a = np.where(spans_y, px, np.where(spans_x, py, a))
+    length = np.where(spans_y, 2.0 * ay, np.where(spans_x, 2.0 * ax, length))
+    ok = (px < ax) & (py < ay) & ~(spans_x & spans_y)
+    n_hat = np.stack([nx, ny], axis=1) * sign
+    fallback = v / np.maximum(np.hypot(v[:, 0], v[:, 1]), 1e-12)[:, None]
+    return np.where(ok[:, None], n_hat, fallback), np.where(ok, a, _NO_CHORD), np.where(ok, length, 0.0)
+
+
+def support_chord(
+    peg: Footprint, hole: Footprint, hole_xy_in_peg: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The chord the peg tilts about (:func:`clipped_chord`), in closed form for two rectangles.
+
+    Args:
+        peg: P about c.
+        hole: H about h.
+        hole_xy_in_peg: v = h - c, shape (n, 2) [m].
+    """
+    v = np.asarray(hole_xy_in_peg, float)
+    if _is_box(peg) and _is_box(hole):
+        return _box_chord(peg, hole, v)
+    return clipped_chord(peg.vertices_xy, hole.vertices_xy, v)
+
+
+def partial_overlap(peg: Footprint, hole: Footprint, hole_xy_in_peg: np.ndarray) -> np.ndarray:
     """Whether P and H + v overlap with P not inside H + v: the peg pressed on the plate's edge.
 
     Overlap by the separating-axis test on both polygons' edge normals; containment when every
-    vertex of P satisfies H's half-planes. Shape (n,) bool.
+    vertex of P satisfies H's half-planes; for two aligned rectangles
+    :math:`|v| < a + b` and not :math:`|v| \\le b - a` on each axis. Shape (n,) bool.
     """
-    peg = np.asarray(peg_vertices, float)
-    hole = np.asarray(hole_vertices, float)
     v = np.asarray(hole_xy_in_peg, float)
+    if _is_box(peg) and _is_box(hole):
+        a, b, u = np.array(peg.half_size_xy), np.array(hole.half_size_xy), np.abs(v)
+        return np.asarray(np.all(u < a + b, axis=1) & ~np.all(u <= b - a, axis=1))
+    return _polygons_partially_overlap(peg.vertices_xy, hole.vertices_xy, v)
+
+
+def _polygons_partially_overlap(peg: np.ndarray, hole: np.ndarray, v: np.ndarray) -> np.ndarray:
     axes = np.concatenate([_half_planes(peg)[0], _half_planes(hole)[0]])  # (p, 2)
     peg_proj, hole_proj = peg @ axes.T, hole @ axes.T  # (m, p), (k, p)
     shift = v @ axes.T  # (n, p)
@@ -211,8 +270,8 @@ class PolygonPushObservation:
         peg_centre_xy_in_world: c at the reference pose, in {W} [m], shape (2,).
         point_xy_in_peg: q, the pushed boundary point relative to c in {W}'s axes [m], shape (2,).
         line: The fitted tilt line for o_t, None for o_s.
-        peg_vertices: P about c, shape (m, 2) [m].
-        hole_vertices: H about h, shape (k, 2) [m].
+        peg_footprint: P about c.
+        hole_footprint: H about h.
         margin: s_0 [m].
         width: w [m].
         lapse: lambda [-].
@@ -225,8 +284,8 @@ class PolygonPushObservation:
     peg_centre_xy_in_world: np.ndarray
     point_xy_in_peg: np.ndarray
     line: TiltLine | None
-    peg_vertices: np.ndarray
-    hole_vertices: np.ndarray
+    peg_footprint: Footprint
+    hole_footprint: Footprint
     margin: float
     width: float
     lapse: float
@@ -248,7 +307,7 @@ class PolygonPushObservation:
     def log_likelihood(self, hole_xy_in_world: np.ndarray, blur: float = 0.0) -> np.ndarray:
         """The log-likelihood log p(o | h) of hypotheses h, shape (n, 2) [m]; ``blur`` widens it for a grid cell [m]."""
         v = hole_xy_in_world - self.peg_centre_xy_in_world
-        n_hat, a, length = support_chord(self.peg_vertices, self.hole_vertices, v)
+        n_hat, a, length = support_chord(self.peg_footprint, self.hole_footprint, v)
         p_tilt = tilt_probability_at(
             n_hat, a, self.point_xy_in_peg[None], self.margin, self.width + blur, self.lapse
         )[:, 0]
@@ -294,6 +353,37 @@ def box_distance(points: np.ndarray, path: np.ndarray) -> np.ndarray:
     return best
 
 
+#: The largest distance a simplified path keeps from the measured one (:func:`simplify_path`) [m].
+PATH_TOLERANCE = 5e-6
+
+
+def simplify_path(path: np.ndarray, tolerance: float = PATH_TOLERANCE) -> np.ndarray:
+    """The path with the points dropped that lie within ``tolerance`` [m] of the rest (Douglas-Peucker).
+
+    Every measured point stays within ``tolerance`` of the simplified polyline, so distances to
+    it change by at most that; a Move's nearly straight path of 30-100 ticks keeps a few points.
+    """
+    keep = np.zeros(len(path), bool)
+    keep[[0, -1]] = True
+    stack = [(0, len(path) - 1)]
+    while stack:
+        i, j = stack.pop()
+        if j <= i + 1:
+            continue
+        chord = path[j] - path[i]
+        rel = path[i + 1 : j] - path[i]
+        length = float(np.hypot(*chord))
+        if length > 0.0:
+            gap = np.abs(rel[:, 0] * chord[1] - rel[:, 1] * chord[0]) / length
+        else:
+            gap = np.hypot(rel[:, 0], rel[:, 1])
+        k = int(np.argmax(gap))
+        if gap[k] > tolerance:
+            keep[i + 1 + k] = True
+            stack += [(i, i + 1 + k), (i + 1 + k, j)]
+    return path[keep]
+
+
 @dataclass(frozen=True)
 class BoxMoveObservation:
     """A Move that ended without a drop, for a rectangular peg over its rectangular hole.
@@ -308,7 +398,7 @@ class BoxMoveObservation:
 
         p(\\neg o_i \\mid h) = 1 - (1 - \\mu)\\,\\sigma\\!\\left(\\frac{\\rho - \\delta_\\infty(h)}{w}\\right).
 
-    Hypotheses farther than :math:`\\rho + 50 w` (in L-infinity) from the path's bounding box keep
+    The path is simplified first (:func:`simplify_path`, within 5 um). Hypotheses farther than :math:`\\rho + 50 w` (in L-infinity) from the path's bounding box keep
     their weight: their factor differs from 1 by less than :math:`e^{-50}`.
 
     Attributes:
@@ -323,6 +413,11 @@ class BoxMoveObservation:
     width: float
     miss: float
 
+    @functools.cached_property
+    def simplified(self) -> np.ndarray:
+        """The path within :data:`PATH_TOLERANCE` (:func:`simplify_path`), shape (m', 2) [m]."""
+        return simplify_path(np.asarray(self.path_xy_in_world, float))
+
     def log_likelihood(self, hole_xy_in_world: np.ndarray, blur: float = 0.0) -> np.ndarray:
         """The log-likelihood log p(no drop | h) of hypotheses h, shape (n, 2) [m]; ``blur`` widens it [m]."""
         width = self.width + blur
@@ -331,7 +426,7 @@ class BoxMoveObservation:
         high = self.path_xy_in_world.max(axis=0) + reach
         near = np.all((hole_xy_in_world > low) & (hole_xy_in_world < high), axis=1)
         result = np.zeros(len(hole_xy_in_world))
-        distance = box_distance(hole_xy_in_world[near], self.path_xy_in_world)
+        distance = box_distance(hole_xy_in_world[near], self.simplified)
         z = np.clip((self.drop_radius - distance) / width, -50, 50)
         result[near] = np.log(1.0 - (1.0 - self.miss) / (1.0 + np.exp(-z)))
         return result
@@ -365,16 +460,18 @@ class FootprintBelief(GridBelief):
         return cls(centre_xy_in_world, 0.0, extent, step, refine_step, peg_footprint=peg, hole_footprint=hole)
 
     def __post_init__(self) -> None:
-        n = math.ceil(self.outer_radius / self.step)
-        axis = (np.arange(-n, n + 1)) * self.step
-        x, y = np.meshgrid(axis, axis, indexing="ij")
+        axes = []
+        for p, h in zip(self.peg_footprint.half_size_xy, self.hole_footprint.half_size_xy, strict=True):
+            n = math.ceil((p + h) / self.step)
+            axes.append(np.arange(-n, n + 1) * self.step)
+        x, y = np.meshgrid(*axes, indexing="ij")
         rel = np.stack([x.ravel(), y.ravel()], axis=1)
         keep = self._inside(rel)
         self.points_xy_in_world = self.centre_xy_in_world + rel[keep]
         self.log_weight = np.zeros(int(keep.sum()))
 
     def _inside(self, rel: np.ndarray) -> np.ndarray:
-        return partial_overlap(self.peg_footprint.vertices_xy, self.hole_footprint.vertices_xy, rel)
+        return partial_overlap(self.peg_footprint, self.hole_footprint, rel)
 
     def log_posterior(self, hole_xy_in_world: np.ndarray) -> np.ndarray:
         """The log-posterior log b(h) up to a constant at any points (no blur), shape (n,); -inf off the region."""
@@ -469,6 +566,6 @@ class FootprintBelief(GridBelief):
         index = np.flatnonzero(w > min_weight * w.max())
         index = index[:: max(1, math.ceil(len(index) / max_points))]
         v = self.points_xy_in_world[index] - peg_centre_xy_in_world
-        n_hat, a, _ = support_chord(self.peg_footprint.vertices_xy, self.hole_footprint.vertices_xy, v)
+        n_hat, a, _ = support_chord(self.peg_footprint, self.hole_footprint, v)
         p = tilt_probability_at(n_hat, a, points_xy_in_peg, margin, width + self.step, lapse)
         return w[index] / w[index].sum(), p, np.column_stack([n_hat, a])
