@@ -8,7 +8,9 @@ import numpy as np
 import pytest
 from scipy.spatial import ConvexHull
 
+from peg_search.experiment.trial import TrialConfig, run_trial
 from peg_search.shapes import footprint
+from peg_search.sim.config import SceneConfig
 from peg_search.strategies import BeliefConfig
 from peg_search.strategies.belief_model import TiltLine
 from peg_search.strategies.polygon_model import (
@@ -123,3 +125,27 @@ def test_a_move_without_a_drop_removes_the_box_around_its_path():
     expected = np.log(1.0 - 0.95 / (1.0 + np.exp(-(0.0003 - brute) / 5e-5)))
     np.testing.assert_allclose(observation.log_likelihood(points), expected, atol=0.05)
     assert (expected < math.log(0.1)).sum() > 20 and (expected > -1e-6).sum() > 100  # both kinds are there
+
+
+def _shaped(shape, size, dr_mm, theta_deg):
+    scene = SceneConfig(peg_shape=shape, peg_size=size)
+    return run_trial(TrialConfig(method="belief", dr=dr_mm * 1e-3, theta=math.radians(theta_deg), scene=scene,
+                                 time_limit=25.0))  # fmt: skip
+
+
+@pytest.mark.parametrize("dr_mm", [6.67, 10.0, 15.0])
+def test_belief_inserts_a_square_peg_end_to_end(dr_mm):
+    """A 3 x 4 grid of the 20 mm square peg over its 21 mm hole: every trial pushes, moves and inserts."""
+    for theta_deg in (-137.0, -45.0, 60.0, 170.0):
+        result = _shaped("square", SHAPES["square"], dr_mm, theta_deg)
+        label = f"dr={dr_mm} theta={theta_deg}: {result.reason}"
+        states = [s for _, s in result.log.timeline]
+        assert result.metrics.success and states[-2:] == ["Insert", "Finish"], label
+        assert {"Probe", "Move"} <= set(states), label
+        assert result.metrics.search_time_s < 12.0, label
+
+
+def test_belief_inserts_a_rectangular_peg():
+    """20 x 30 mm: the hole lies off both axes, so the first tilt is about a corner's diagonal."""
+    result = _shaped("rect", SHAPES["rect"], 11.0, 35.0)
+    assert result.metrics.success, result.reason
