@@ -6,6 +6,7 @@ The built-ins register here; plugins register through the entry-point group
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -128,6 +129,13 @@ register(
                 "Belief: mass near the mode needed to Move [-].",
             ),
             StrategyOption("--belief-max-probes", "max_probes", "Belief: pushes per approach [-].", kind=int),
+            StrategyOption(
+                "--belief-yaw-std",
+                "yaw_std",
+                "Belief, square or rect peg: assumed std of the hole's unknown yaw [deg].",
+                math.pi / 180.0,
+                "deg",
+            ),
         ),
         summary="a kept belief over the hole: pushes chosen from it, Moves to its mode, misses counted",
     )

@@ -83,6 +83,8 @@ class BeliefConfig:
         offset_bias: Measured chord offset minus the two-circle model's [m].
         outlier: Floor of the tilt line's Gaussian likelihood, for a fit gone wrong [-].
         move_confidence: b's mass within the drop radius of its mode needed to Move, else push [-].
+        retilt_confidence: A polygonal peg only: after a tilt from where the peg is, the P(o_i) that
+            suffices to Move (another tilt from there refits the same chord) [-].
         move_speed: Peak speed of a Move [m/s].
         move_accel: Peak acceleration of a Move [m/s^2].
         lead: The Move's command runs this far ahead of the stop point, for the friction lag of the
@@ -98,6 +100,9 @@ class BeliefConfig:
             the search fails [-].
         max_probes: Pushes allowed per approach before the search fails [-].
         keep_belief: Whether a re-approach after Reset (``--retries``) keeps b.
+        yaw_std: A polygonal peg only: the standard deviation of the hole's yaw about the peg's,
+            which the robot does not know. It widens the tilt line's likelihood and shrinks the
+            drop square (``docs/shapes.md``) [rad].
     """
 
     force: float = bounded(15.0, unit="N", low=0.0, low_open=True)
@@ -129,6 +134,7 @@ class BeliefConfig:
     offset_bias: float = bounded(-0.00005, unit="m")
     outlier: float = bounded(1e-3, low=0.0, high=1.0)
     move_confidence: float = bounded(0.5, low=0.0, high=1.0)
+    retilt_confidence: float = bounded(0.1, low=0.0, high=1.0)
     move_speed: float = bounded(0.04, unit="m/s", low=0.0, low_open=True)
     move_accel: float = bounded(0.3, unit="m/s^2", low=0.0, low_open=True)
     lead: float = bounded(0.0015, unit="m", low=0.0)
@@ -140,6 +146,7 @@ class BeliefConfig:
     rule_out: float = bounded(-20.0, high=0.0, high_open=True)
     max_probes: int = bounded(12, low=1, integer=True)
     keep_belief: bool = True
+    yaw_std: float = bounded(0.0, unit="rad", low=0.0, high=math.radians(10.0))
 
     def __post_init__(self) -> None:
         validate(self)
@@ -243,8 +250,11 @@ class BeliefSearch(SearchStrategy):
             self._start_xy = centre
         self._peg_centre = centre
         if peg is not None and hole is not None and self._polygon:
-            # The aligned peg drops once its centre is within half the clearance on each axis.
-            half_clearance = min(b - a for a, b in zip(peg.half_size_xy, hole.half_size_xy, strict=True))
+            # The aligned peg drops once its centre is within half the clearance on each axis; a
+            # peg turned by psi against the hole is wider by a_x (cos psi - 1) + a_y sin psi.
+            (ax, ay), (bx, by) = peg.half_size_xy, hole.half_size_xy
+            cos, sin = math.cos(c.yaw_std), math.sin(c.yaw_std)
+            half_clearance = min(bx - ax * cos - ay * sin, by - ay * cos - ax * sin)
             self._drop_radius = c.drop_fraction * half_clearance
         else:
             self._drop_radius = c.drop_fraction * (context.hole_radius - context.peg_radius)
@@ -254,6 +264,7 @@ class BeliefSearch(SearchStrategy):
         self._probes = 0
         self._failure: str | None = None
         self._mode: np.ndarray | None = None
+        self._tilted_here = False
         gains = context.press_gains
         self._tilt_gains = dataclasses.replace(
             gains,
@@ -303,9 +314,14 @@ class BeliefSearch(SearchStrategy):
             self._mode = belief.drop_target(self._drop_radius)
         else:
             self._mode = belief.mode()
-        if belief.observations and self._drop_probability() >= c.move_confidence:
-            self._settle_until = time + c.settle_time
-            return
+        if belief.observations:
+            p_drop = self._drop_probability()
+            # A polygonal peg tilts about the same chord wherever it is pushed: after a tilt from
+            # here, another one refits that line, so a likely enough Move is worth more.
+            retilt = self._tilted_here and p_drop >= c.retilt_confidence
+            if p_drop >= c.move_confidence or retilt:
+                self._settle_until = time + c.settle_time
+                return
         if self._probes >= c.max_probes:
             self._failure = f"no drop after {self._probes} pushes on this approach"
             return
@@ -329,7 +345,13 @@ class BeliefSearch(SearchStrategy):
         self._push = _Push(float(angles[int(np.argmax(p_tilt))]), time)
 
     def _polygon_push(self, belief: FootprintBelief, time: float) -> _Push:
-        """The push at the boundary point (a vertex or one of ``n_angles`` along the edges) likeliest to tilt."""
+        """The next push at a boundary point (a vertex or one of ``n_angles`` along the edges).
+
+        Before a tilt from here: the point likeliest to tilt, P(o_t | b, q). After one, a tilt
+        anywhere would refit the same chord, so the point whose outcome is least certain, the
+        largest binary entropy :math:`H(P(o_t \\mid b, q))`: it tells on which side of q the
+        chord lies.
+        """
         c = self.config
         points = boundary_points(
             belief.peg_footprint.vertices_xy, c.n_angles, c.first_angle / (2.0 * math.pi)
@@ -337,7 +359,12 @@ class BeliefSearch(SearchStrategy):
         w, p, _ = belief.push_tilt_probabilities(
             self._peg_centre, points, c.tilt_margin, c.tilt_width, c.lapse
         )
-        q = points[int(np.argmax(w @ p))]
+        p_tilt = np.clip(w @ p, 1e-12, 1.0 - 1e-12)
+        if self._tilted_here:
+            score = -(p_tilt * np.log(p_tilt) + (1.0 - p_tilt) * np.log(1.0 - p_tilt))
+        else:
+            score = p_tilt
+        q = points[int(np.argmax(score))]
         return _Push(math.atan2(q[1], q[0]), time, np.array([q[0], q[1], 0.0]))
 
     def _line_spread(self, start_xy: np.ndarray) -> tuple[np.ndarray, float, float]:
@@ -377,6 +404,10 @@ class BeliefSearch(SearchStrategy):
     ) -> None:
         assert self.belief is not None
         self.belief.update(observation)
+        if isinstance(observation, PolygonPushObservation):
+            self._tilted_here = self._tilted_here or observation.tilted
+        elif isinstance(observation, BoxMoveObservation):
+            self._tilted_here = False
         self._decide(time)
         if (
             isinstance(observation, PushObservation | PolygonPushObservation)
@@ -506,7 +537,7 @@ class BeliefSearch(SearchStrategy):
         peg, hole = ctx.peg_footprint, ctx.hole_footprint
         if push.point_in_world is not None and peg is not None and hole is not None:
             point = push.point_in_world[:2].copy()
-            observation = PolygonPushObservation(centre, point, line, peg, hole, *terms)
+            observation = PolygonPushObservation(centre, point, line, peg, hole, *terms, c.yaw_std)
         else:
             observation = PushObservation(centre, push.angle, line, ctx.peg_radius, ctx.hole_radius, *terms)
         self._observe(observation, time)

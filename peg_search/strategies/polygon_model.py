@@ -264,7 +264,10 @@ class PolygonPushObservation:
 
     On the grid (``blur`` a cell), :math:`\\sigma_\\alpha^2` gains :math:`(\\text{blur} / L)^2` for
     the chord's length L (a cell moves each end of the chord by about a cell) and
-    :math:`\\sigma_a^2` gains :math:`(\\text{blur}/2)^2`; w gains a cell.
+    :math:`\\sigma_a^2` gains :math:`(\\text{blur}/2)^2`; w gains a cell. An unknown yaw of the hole
+    (standard deviation :math:`\\sigma_\\psi`) turns the chord by about as much and moves its ends
+    along it by up to :math:`\\sigma_\\psi L / 2`: :math:`\\sigma_\\alpha^2` gains
+    :math:`\\sigma_\\psi^2` and :math:`\\sigma_a^2` gains :math:`(\\sigma_\\psi L / 2)^2`.
 
     Attributes:
         peg_centre_xy_in_world: c at the reference pose, in {W} [m], shape (2,).
@@ -279,6 +282,7 @@ class PolygonPushObservation:
         offset_floor: Floor added to the fit's offset standard deviation [m].
         offset_bias: beta [m].
         outlier: epsilon [-].
+        yaw_std: :math:`\\sigma_\\psi`, the hole's unknown yaw about the peg's [rad].
     """
 
     peg_centre_xy_in_world: np.ndarray
@@ -293,6 +297,7 @@ class PolygonPushObservation:
     offset_floor: float
     offset_bias: float = 0.0
     outlier: float = 0.0
+    yaw_std: float = 0.0
 
     @property
     def tilted(self) -> bool:
@@ -314,10 +319,13 @@ class PolygonPushObservation:
         line = self.line
         if line is None:
             return np.log(np.maximum(1.0 - p_tilt, 1e-300))
+        yaw = self.yaw_std
         sigma_angle = np.sqrt(
-            line.angle_std**2 + self.angle_floor**2 + (blur / np.maximum(length, 1e-3)) ** 2
+            line.angle_std**2 + self.angle_floor**2 + (blur / np.maximum(length, 1e-3)) ** 2 + yaw**2
         )
-        sigma_offset = math.sqrt(line.offset_std**2 + self.offset_floor**2 + (0.5 * blur) ** 2)
+        sigma_offset = np.sqrt(
+            line.offset_std**2 + self.offset_floor**2 + (0.5 * blur) ** 2 + (0.5 * yaw * length) ** 2
+        )
         return tilt_log_likelihood(
             p_tilt,
             np.arctan2(n_hat[:, 1], n_hat[:, 0]),
