@@ -7,8 +7,9 @@ Run from the repository root, all sections (a few minutes on one core) or some o
 
 Sections: push (time to a confirmed tilt against s, for three ramps), move (the Move's line keeping
 against speed), likelihood (the fitted tilt line against the model), cost (the strategy's time per
-tick), loop (the trial loop against bare ``mj_step``). The full sweeps of ``docs/belief.md`` are
-``peg-search sweep`` commands; they are not repeated here. The trials are
+tick), shape-cost (the same on the square and rectangular pegs), loop (the trial loop against bare
+``mj_step``). The full sweeps of ``docs/belief.md`` are ``peg-search sweep`` commands; they are not
+repeated here. The trials are
 :class:`peg_search.experiment.trial.TrialRunner` with default settings unless the line says
 otherwise; the truth (the hole's position) is read only here, to score what the strategy did.
 """
@@ -25,6 +26,7 @@ import numpy as np
 
 from peg_search.experiment.bench import run_benchmark
 from peg_search.experiment.trial import TrialConfig, TrialRunner
+from peg_search.sim.config import SceneConfig
 from peg_search.strategies import BeliefConfig, BeliefSearch
 from peg_search.strategies.belief_model import MoveObservation, PushObservation, chord_offset
 
@@ -173,30 +175,48 @@ def likelihood() -> None:
 CASES = [(10, 60), (15, 170), (6.67, -137), (12, 120)]
 
 
+def _strategy_ms(config: TrialConfig) -> np.ndarray:
+    """The strategy's own time (start and step) at each 50 Hz tick of one trial [ms]."""
+    runner = TrialRunner(config)
+    strategy = runner.strategy
+    seconds: list[float] = []
+
+    def timed(f: Callable[..., Any]) -> Callable[..., Any]:
+        def g(*args: Any) -> Any:
+            t0 = time.perf_counter()
+            out = f(*args)
+            seconds.append(time.perf_counter() - t0)
+            return out
+
+        return g
+
+    strategy.step = timed(strategy.step)  # type: ignore[method-assign]
+    strategy.start = timed(strategy.start)  # type: ignore[method-assign]
+    while not runner.tick():
+        pass
+    return np.array(seconds) * 1e3
+
+
+def _print_cost(label: str, ms: np.ndarray) -> None:
+    print(f"cost: {label}: {len(ms)} ticks, mean {ms.mean():.3f} ms, "
+          f"p99 {np.percentile(ms, 99):.2f} ms, max {ms.max():.2f} ms")  # fmt: skip
+
+
 def cost() -> None:
     """The strategy's own time per 50 Hz tick (start and step), belief and tilt, over 4 trials."""
     for method in ("belief", "tilt"):
         for dr, theta in CASES:
-            runner = TrialRunner(TrialConfig(method=method, dr=dr * 1e-3, theta=math.radians(theta)))
-            strategy = runner.strategy
-            seconds: list[float] = []
+            ms = _strategy_ms(TrialConfig(method=method, dr=dr * 1e-3, theta=math.radians(theta)))
+            _print_cost(f"{method} dr={dr} theta={theta}", ms)
 
-            def timed(f: Callable[..., Any], seconds: list[float] = seconds) -> Callable[..., Any]:
-                def g(*args: Any) -> Any:
-                    t0 = time.perf_counter()
-                    out = f(*args)
-                    seconds.append(time.perf_counter() - t0)
-                    return out
 
-                return g
-
-            strategy.step = timed(strategy.step)  # type: ignore[method-assign]
-            strategy.start = timed(strategy.start)  # type: ignore[method-assign]
-            while not runner.tick():
-                pass
-            ms = np.array(seconds) * 1e3
-            print(f"cost: {method} dr={dr} theta={theta}: {len(ms)} ticks, mean {ms.mean():.3f} ms, "
-                  f"p99 {np.percentile(ms, 99):.2f} ms, max {ms.max():.2f} ms")  # fmt: skip
+def shape_cost() -> None:
+    """The belief search's time per tick on the 20 mm square and the 20 x 30 mm rectangle (``docs/shapes.md``)."""
+    for shape, size in (("square", (0.020, 0.020)), ("rect", (0.020, 0.030))):
+        scene = SceneConfig(peg_shape=shape, peg_size=size)
+        for dr, theta in CASES:
+            config = TrialConfig(method="belief", dr=dr * 1e-3, theta=math.radians(theta), scene=scene)
+            _print_cost(f"belief {shape} dr={dr} theta={theta}", _strategy_ms(config))
 
 
 def loop() -> None:
@@ -227,7 +247,7 @@ def loop() -> None:
 
 
 SECTIONS: dict[str, Callable[[], None]] = {
-    "push": push, "move": move, "likelihood": likelihood, "cost": cost, "loop": loop,
+    "push": push, "move": move, "likelihood": likelihood, "cost": cost, "shape-cost": shape_cost, "loop": loop,
 }  # fmt: skip
 
 if __name__ == "__main__":

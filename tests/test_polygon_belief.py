@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import math
+import sqlite3
+from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.spatial import ConvexHull
 
+from peg_search.experiment.sweep import SweepConfig
 from peg_search.experiment.trial import TrialConfig, run_trial
 from peg_search.shapes import footprint
 from peg_search.sim.config import SceneConfig
@@ -149,3 +152,14 @@ def test_belief_inserts_a_rectangular_peg():
     """20 x 30 mm: the hole lies off both axes, so the first tilt is about a corner's diagonal."""
     result = _shaped("rect", SHAPES["rect"], 11.0, 35.0)
     assert result.metrics.success, result.reason
+
+
+def test_a_default_belief_sweep_keeps_the_stored_hash():
+    """The fields belief gained for polygons (``later_fields``) leave a default sweep's hash as stored."""
+    store = Path(__file__).parents[1] / "docs" / "belief-results" / "results.sqlite"
+    with sqlite3.connect(store) as connection:
+        stored = {row[0] for row in connection.execute("select distinct params_hash from trials")}
+    sweep = SweepConfig(methods=("belief",), strategies={"belief": BeliefConfig()})
+    assert stored == {sweep.experiment_hash()}
+    changed = SweepConfig(methods=("belief",), strategies={"belief": BeliefConfig(yaw_std=0.0)})
+    assert changed.experiment_hash() != sweep.experiment_hash()

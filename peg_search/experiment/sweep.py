@@ -117,15 +117,28 @@ class SweepConfig:
             d["scene"].pop("robot")
         if self.conditions.ideal:
             d.pop("conditions")
-        d["strategies"] = {
-            m: dataclasses.asdict(c) if dataclasses.is_dataclass(c) and not isinstance(c, type) else c
-            for m, c in sorted(self.strategies.items())
-        }
+        d["strategies"] = {m: _strategy_parameters(c) for m, c in sorted(self.strategies.items())}
         return d
 
     def experiment_hash(self) -> str:
         """SHA-256 of :meth:`experiment`: trials of one folder share it."""
         return hashlib.sha256(json.dumps(self.experiment(), sort_keys=True).encode()).hexdigest()[:16]
+
+
+def _strategy_parameters(config: Any) -> Any:
+    """A strategy's config as JSON values, less the fields it gained later while at their defaults.
+
+    A config class names those in ``later_fields``, so that the sweeps stored before them keep
+    their experiment hash.
+    """
+    if not dataclasses.is_dataclass(config) or isinstance(config, type):
+        return config
+    d = dataclasses.asdict(config)
+    defaults = type(config)()
+    for name in getattr(config, "later_fields", ()):
+        if d[name] == getattr(defaults, name):
+            del d[name]
+    return d
 
 
 #: The paper's peg radius, which its displacement grid was made for [m].

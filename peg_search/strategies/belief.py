@@ -146,7 +146,10 @@ class BeliefConfig:
     rule_out: float = bounded(-20.0, high=0.0, high_open=True)
     max_probes: int = bounded(12, low=1, integer=True)
     keep_belief: bool = True
-    yaw_std: float = bounded(0.0, unit="rad", low=0.0, high=math.radians(10.0))
+    yaw_std: float = bounded(math.radians(1.0), unit="rad", low=0.0, high=math.radians(10.0))
+
+    #: Fields added after sweeps were stored: left out of a sweep's hash at their defaults.
+    later_fields: ClassVar[tuple[str, ...]] = ("retilt_confidence", "yaw_std")
 
     def __post_init__(self) -> None:
         validate(self)
