@@ -7,9 +7,9 @@ Run from the repository root, all sections (a few minutes on one core) or some o
 
 Sections: push (time to a confirmed tilt against s, for three ramps), move (the Move's line keeping
 against speed), likelihood (the fitted tilt line against the model), cost (the strategy's time per
-tick), shape-cost (the same on the square and rectangular pegs), loop (the trial loop against bare
-``mj_step``). The full sweeps of ``docs/belief.md`` are ``peg-search sweep`` commands; they are not
-repeated here. The trials are
+tick), shape-cost and shape-likelihood (the same two on the square and rectangular pegs), loop
+(the trial loop against bare ``mj_step``). The full sweeps of ``docs/belief.md`` are
+``peg-search sweep`` commands; they are not repeated here. The trials are
 :class:`peg_search.experiment.trial.TrialRunner` with default settings unless the line says
 otherwise; the truth (the hole's position) is read only here, to score what the strategy did.
 """
@@ -29,6 +29,7 @@ from peg_search.experiment.trial import TrialConfig, TrialRunner
 from peg_search.sim.config import SceneConfig
 from peg_search.strategies import BeliefConfig, BeliefSearch
 from peg_search.strategies.belief_model import MoveObservation, PushObservation, chord_offset
+from peg_search.strategies.polygon_model import PolygonPushObservation, support_chord
 
 R_PEG, R_HOLE = 0.010, 0.0105
 
@@ -219,6 +220,48 @@ def shape_cost() -> None:
             _print_cost(f"belief {shape} dr={dr} theta={theta}", _strategy_ms(config))
 
 
+def shape_likelihood() -> None:
+    """The first push's fitted line on the square against the polygon model's chord, 12 displacements.
+
+    The first push goes to the corner (+x, +y) (b_0 is symmetric), so the holes lie towards it:
+    odd trials in the quadrant (an L, a diagonal chord), even ones along an axis (a strip).
+    """
+    rng = np.random.default_rng(0)
+    scene = SceneConfig(peg_shape="square", peg_size=(0.020, 0.020))
+    config = BeliefConfig(max_probes=1)
+    for k in range(12):
+        dr = rng.uniform(6.67, 15.0)
+        if k % 2:
+            theta = rng.uniform(0.05, 1.52)
+        else:
+            theta = rng.choice([0.0, math.pi / 2]) + rng.uniform(-0.002, 0.002)
+        trial = TrialConfig(method="belief", dr=dr * 1e-3, theta=theta, scene=scene, strategy=config)
+        runner = TrialRunner(trial)
+        strategy = runner.strategy
+        assert isinstance(strategy, BeliefSearch)
+        while not (strategy.belief is not None and strategy.belief.observations) and not runner.done:
+            runner.tick()
+        assert strategy.belief is not None
+        observation = strategy.belief.observations[0]
+        assert isinstance(observation, PolygonPushObservation)
+        v = np.array(trial.scene.hole_position[:2]) - observation.peg_centre_xy_in_world
+        n_hat, offset, length = support_chord(observation.peg_footprint, observation.hole_footprint, v[None])
+        line = observation.line
+        if line is None:
+            print(f"shape-likelihood: dr={dr:.2f} theta={math.degrees(theta):.1f}: no tilt")
+            continue
+        kind = "strip" if np.abs(n_hat[0]).min() < 1e-6 else "L"
+        sigma_angle = math.hypot(line.angle_std, config.angle_floor, config.yaw_std)
+        sigma_offset = math.hypot(
+            line.offset_std, config.offset_floor, 0.5 * config.yaw_std * float(length[0])
+        )
+        angle_error = math.remainder(line.normal_angle - math.atan2(n_hat[0, 1], n_hat[0, 0]), math.tau)
+        offset_error = line.offset - float(offset[0])
+        print(f"shape-likelihood: dr={dr:.2f} theta={math.degrees(theta):.1f} {kind}: angle error "
+              f"{math.degrees(angle_error):.2f} deg (z {angle_error / sigma_angle:.2f}), offset error "
+              f"{offset_error * 1e3:.3f} mm (z {offset_error / sigma_offset:.2f})")  # fmt: skip
+
+
 def loop() -> None:
     """The trial loop per 1 ms step while searching and over whole trials, against bare mj_step."""
     bench = run_benchmark()
@@ -247,7 +290,7 @@ def loop() -> None:
 
 
 SECTIONS: dict[str, Callable[[], None]] = {
-    "push": push, "move": move, "likelihood": likelihood, "cost": cost, "shape-cost": shape_cost, "loop": loop,
+    "push": push, "move": move, "likelihood": likelihood, "cost": cost, "shape-cost": shape_cost, "shape-likelihood": shape_likelihood, "loop": loop,
 }  # fmt: skip
 
 if __name__ == "__main__":
