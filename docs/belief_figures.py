@@ -34,8 +34,12 @@ from peg_search.strategies.polygon_model import PolygonPushObservation, support_
 R_PEG, R_HOLE = 0.010, 0.0105
 
 
-def _first_push(config: TrialConfig) -> tuple[TrialRunner, PushObservation, np.ndarray]:
-    """Run a trial up to its first push's observation; also the true v at its reference [m]."""
+def _first_push(config: TrialConfig) -> tuple[TrialRunner, Any, np.ndarray]:
+    """Run a trial up to its first push's observation; also the true v at its reference [m].
+
+    The observation is a :class:`PushObservation`, or for a square or rectangular peg a
+    :class:`PolygonPushObservation`.
+    """
     runner = TrialRunner(config)
     strategy = runner.strategy
     assert isinstance(strategy, BeliefSearch)
@@ -43,7 +47,7 @@ def _first_push(config: TrialConfig) -> tuple[TrialRunner, PushObservation, np.n
         runner.tick()
     assert strategy.belief is not None
     observation = strategy.belief.observations[0]
-    assert isinstance(observation, PushObservation)
+    assert isinstance(observation, PushObservation | PolygonPushObservation)
     hole = np.array(config.scene.hole_position[:2])
     return runner, observation, hole - observation.peg_centre_xy_in_world
 
@@ -236,15 +240,8 @@ def shape_likelihood() -> None:
         else:
             theta = rng.choice([0.0, math.pi / 2]) + rng.uniform(-0.002, 0.002)
         trial = TrialConfig(method="belief", dr=dr * 1e-3, theta=theta, scene=scene, strategy=config)
-        runner = TrialRunner(trial)
-        strategy = runner.strategy
-        assert isinstance(strategy, BeliefSearch)
-        while not (strategy.belief is not None and strategy.belief.observations) and not runner.done:
-            runner.tick()
-        assert strategy.belief is not None
-        observation = strategy.belief.observations[0]
+        _, observation, v = _first_push(trial)
         assert isinstance(observation, PolygonPushObservation)
-        v = np.array(trial.scene.hole_position[:2]) - observation.peg_centre_xy_in_world
         n_hat, offset, length = support_chord(observation.peg_footprint, observation.hole_footprint, v[None])
         line = observation.line
         if line is None:
