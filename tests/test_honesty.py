@@ -19,6 +19,7 @@ import peg_search
 from peg_search.control import fsm as fsm_module
 from peg_search.control.fsm import InsertionFsm
 from peg_search.experiment.trial import TrialConfig, TrialRunner
+from peg_search.sim.config import SceneConfig
 from peg_search.strategies import make_strategy
 from peg_search.strategies.base import SearchStrategy
 
@@ -75,9 +76,10 @@ def test_strategy_and_fsm_inputs_are_observations():
     assert fsm_module.__doc__ and "proprioceptive" in fsm_module.__doc__
 
 
-@pytest.mark.parametrize("method", ["tilt", "belief"])
-def test_replaying_the_observations_reproduces_every_command(method):
-    config = TrialConfig(method=method, dr=0.012, theta=math.radians(-60.0))
+@pytest.mark.parametrize(("method", "shape"), [("tilt", "round"), ("belief", "round"), ("belief", "square")])
+def test_replaying_the_observations_reproduces_every_command(method, shape):
+    scene = SceneConfig() if shape == "round" else SceneConfig(peg_shape=shape, peg_size=(0.02, 0.02))
+    config = TrialConfig(method=method, dr=0.012, theta=math.radians(-60.0), scene=scene)
     runner = TrialRunner(config)
     recorded = []
     original = runner.fsm.update
@@ -95,11 +97,13 @@ def test_replaying_the_observations_reproduces_every_command(method):
         make_strategy(config.method, config.strategy),
         runner.rig.dynamics,
         runner.fsm.p_hole_estimate,
-        config.scene.peg_radius,
-        config.scene.hole_radius,
+        runner.fsm.peg_radius,
+        runner.fsm.hole_radius,
         config.scene.hole_depth,
         runner.fsm.position_start,
         config.fsm,
+        runner.fsm.peg_footprint,
+        runner.fsm.hole_footprint,
     )
     for observation, command in recorded:
         again = replica.update(observation)

@@ -29,7 +29,7 @@ from peg_search.errors import InvalidParameterError, UnknownNameError
 from peg_search.experiment.backends import Backend, make_backend
 from peg_search.experiment.conditions import Conditions
 from peg_search.experiment.storage import ResultsStore, TrialRow, log_folder, write_files
-from peg_search.experiment.trial import TrialConfig
+from peg_search.experiment.trial import TrialConfig, strategy_parameters
 from peg_search.experiment.worker import SweepTask, TaskOutput
 from peg_search.sim.config import SceneConfig, WorldConditions, without_later_defaults
 from peg_search.sim.robots import DEFAULT_ROBOT, joint_friction, robot_named
@@ -117,28 +117,12 @@ class SweepConfig:
             d["scene"].pop("robot")
         if self.conditions.ideal:
             d.pop("conditions")
-        d["strategies"] = {m: _strategy_parameters(c) for m, c in sorted(self.strategies.items())}
+        d["strategies"] = {m: strategy_parameters(c) for m, c in sorted(self.strategies.items())}
         return d
 
     def experiment_hash(self) -> str:
         """SHA-256 of :meth:`experiment`: trials of one folder share it."""
         return hashlib.sha256(json.dumps(self.experiment(), sort_keys=True).encode()).hexdigest()[:16]
-
-
-def _strategy_parameters(config: Any) -> Any:
-    """A strategy's config as JSON values, less the fields it gained later while at their defaults.
-
-    A config class names those in ``later_fields``, so that the sweeps stored before them keep
-    their experiment hash.
-    """
-    if not dataclasses.is_dataclass(config) or isinstance(config, type):
-        return config
-    d = dataclasses.asdict(config)
-    defaults = type(config)()
-    for name in getattr(config, "later_fields", ()):
-        if d[name] == getattr(defaults, name):
-            del d[name]
-    return d
 
 
 #: The paper's peg radius, which its displacement grid was made for [m].

@@ -37,6 +37,7 @@ __all__ = [
     "TrialRunner",
     "run_trial",
     "state_names",
+    "strategy_parameters",
 ]
 
 #: FSM rate [Hz] (paper Sec. VI-A).
@@ -116,12 +117,25 @@ class TrialConfig:
         if self.conditions.ideal:
             del d["conditions"]
         strategy = self.strategy
-        d["strategy"] = (
-            dataclasses.asdict(strategy)
-            if dataclasses.is_dataclass(strategy) and not isinstance(strategy, type)
-            else None
-        )
+        is_config = dataclasses.is_dataclass(strategy) and not isinstance(strategy, type)
+        d["strategy"] = strategy_parameters(strategy) if is_config else None
         return d
+
+
+def strategy_parameters(config: Any) -> Any:
+    """A strategy's config as JSON values, less the fields it gained later while at their defaults.
+
+    A config class names those in ``later_fields``, so that the sweeps stored before them keep
+    their experiment hash.
+    """
+    if not dataclasses.is_dataclass(config) or isinstance(config, type):
+        return config
+    d = dataclasses.asdict(config)
+    defaults = type(config)()
+    for name in getattr(config, "later_fields", ()):
+        if d[name] == getattr(defaults, name):
+            del d[name]
+    return d
 
 
 def _nominal_geometry(scene: SceneConfig) -> dict[str, Any]:
