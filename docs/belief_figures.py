@@ -7,7 +7,8 @@ Run from the repository root, all sections (a few minutes on one core) or some o
 
 Sections: push (time to a confirmed tilt against s, for three ramps), move (the Move's line keeping
 against speed), likelihood (the fitted tilt line against the model), cost (the strategy's time per
-tick), loop (the trial loop against bare ``mj_step``). The full sweeps of ``docs/belief.md`` are
+tick), shape-cost and shape-likelihood (the same two on the square and rectangular pegs), loop
+(the trial loop against bare ``mj_step``). The full sweeps of ``docs/belief.md`` are
 ``peg-search sweep`` commands; they are not repeated here. The trials are
 :class:`peg_search.experiment.trial.TrialRunner` with default settings unless the line says
 otherwise; the truth (the hole's position) is read only here, to score what the strategy did.
@@ -25,14 +26,20 @@ import numpy as np
 
 from peg_search.experiment.bench import run_benchmark
 from peg_search.experiment.trial import TrialConfig, TrialRunner
+from peg_search.sim.config import SceneConfig
 from peg_search.strategies import BeliefConfig, BeliefSearch
 from peg_search.strategies.belief_model import MoveObservation, PushObservation, chord_offset
+from peg_search.strategies.polygon_model import PolygonPushObservation, support_chord
 
 R_PEG, R_HOLE = 0.010, 0.0105
 
 
-def _first_push(config: TrialConfig) -> tuple[TrialRunner, PushObservation, np.ndarray]:
-    """Run a trial up to its first push's observation; also the true v at its reference [m]."""
+def _first_push(config: TrialConfig) -> tuple[TrialRunner, Any, np.ndarray]:
+    """Run a trial up to its first push's observation; also the true v at its reference [m].
+
+    The observation is a :class:`PushObservation`, or for a square or rectangular peg a
+    :class:`PolygonPushObservation`.
+    """
     runner = TrialRunner(config)
     strategy = runner.strategy
     assert isinstance(strategy, BeliefSearch)
@@ -40,7 +47,7 @@ def _first_push(config: TrialConfig) -> tuple[TrialRunner, PushObservation, np.n
         runner.tick()
     assert strategy.belief is not None
     observation = strategy.belief.observations[0]
-    assert isinstance(observation, PushObservation)
+    assert isinstance(observation, PushObservation | PolygonPushObservation)
     hole = np.array(config.scene.hole_position[:2])
     return runner, observation, hole - observation.peg_centre_xy_in_world
 
@@ -173,30 +180,83 @@ def likelihood() -> None:
 CASES = [(10, 60), (15, 170), (6.67, -137), (12, 120)]
 
 
+def _strategy_ms(config: TrialConfig) -> np.ndarray:
+    """The strategy's own time (start and step) at each 50 Hz tick of one trial [ms]."""
+    runner = TrialRunner(config)
+    strategy = runner.strategy
+    seconds: list[float] = []
+
+    def timed(f: Callable[..., Any]) -> Callable[..., Any]:
+        def g(*args: Any) -> Any:
+            t0 = time.perf_counter()
+            out = f(*args)
+            seconds.append(time.perf_counter() - t0)
+            return out
+
+        return g
+
+    strategy.step = timed(strategy.step)  # type: ignore[method-assign]
+    strategy.start = timed(strategy.start)  # type: ignore[method-assign]
+    while not runner.tick():
+        pass
+    return np.array(seconds) * 1e3
+
+
+def _print_cost(label: str, ms: np.ndarray) -> None:
+    print(f"cost: {label}: {len(ms)} ticks, mean {ms.mean():.3f} ms, "
+          f"p99 {np.percentile(ms, 99):.2f} ms, max {ms.max():.2f} ms")  # fmt: skip
+
+
 def cost() -> None:
     """The strategy's own time per 50 Hz tick (start and step), belief and tilt, over 4 trials."""
     for method in ("belief", "tilt"):
         for dr, theta in CASES:
-            runner = TrialRunner(TrialConfig(method=method, dr=dr * 1e-3, theta=math.radians(theta)))
-            strategy = runner.strategy
-            seconds: list[float] = []
+            ms = _strategy_ms(TrialConfig(method=method, dr=dr * 1e-3, theta=math.radians(theta)))
+            _print_cost(f"{method} dr={dr} theta={theta}", ms)
 
-            def timed(f: Callable[..., Any], seconds: list[float] = seconds) -> Callable[..., Any]:
-                def g(*args: Any) -> Any:
-                    t0 = time.perf_counter()
-                    out = f(*args)
-                    seconds.append(time.perf_counter() - t0)
-                    return out
 
-                return g
+def shape_cost() -> None:
+    """The belief search's time per tick on the 20 mm square and the 20 x 30 mm rectangle (``docs/shapes.md``)."""
+    for shape, size in (("square", (0.020, 0.020)), ("rect", (0.020, 0.030))):
+        scene = SceneConfig(peg_shape=shape, peg_size=size)
+        for dr, theta in CASES:
+            config = TrialConfig(method="belief", dr=dr * 1e-3, theta=math.radians(theta), scene=scene)
+            _print_cost(f"belief {shape} dr={dr} theta={theta}", _strategy_ms(config))
 
-            strategy.step = timed(strategy.step)  # type: ignore[method-assign]
-            strategy.start = timed(strategy.start)  # type: ignore[method-assign]
-            while not runner.tick():
-                pass
-            ms = np.array(seconds) * 1e3
-            print(f"cost: {method} dr={dr} theta={theta}: {len(ms)} ticks, mean {ms.mean():.3f} ms, "
-                  f"p99 {np.percentile(ms, 99):.2f} ms, max {ms.max():.2f} ms")  # fmt: skip
+
+def shape_likelihood() -> None:
+    """The first push's fitted line on the square against the polygon model's chord, 12 displacements.
+
+    The first push goes to the corner (+x, +y) (b_0 is symmetric), so the holes lie towards it:
+    odd trials in the quadrant (an L, a diagonal chord), even ones along an axis (a strip).
+    """
+    rng = np.random.default_rng(0)
+    scene = SceneConfig(peg_shape="square", peg_size=(0.020, 0.020))
+    config = BeliefConfig(max_probes=1)
+    for k in range(12):
+        dr = rng.uniform(6.67, 15.0)
+        if k % 2:
+            theta = rng.uniform(0.05, 1.52)
+        else:
+            theta = rng.choice([0.0, math.pi / 2]) + rng.uniform(-0.002, 0.002)
+        trial = TrialConfig(method="belief", dr=dr * 1e-3, theta=theta, scene=scene, strategy=config)
+        _, observation, v = _first_push(trial)
+        assert isinstance(observation, PolygonPushObservation)
+        n_hat, offset, length = support_chord(observation.peg_footprint, observation.hole_footprint, v[None])
+        line = observation.line
+        if line is None:
+            print(f"shape-likelihood: dr={dr:.2f} theta={math.degrees(theta):.1f}: no tilt")
+            continue
+        kind = "strip" if np.abs(n_hat[0]).min() < 1e-6 else "L"
+        sigma_angle = math.hypot(line.angle_std, config.angle_floor, config.yaw_std)
+        sigma_offset = math.hypot(
+            line.offset_std, config.offset_floor, 0.5 * config.yaw_std * float(length[0])
+        )
+        angle_error = math.remainder(line.normal_angle - math.atan2(n_hat[0, 1], n_hat[0, 0]), math.tau)
+        offset_error = line.offset - float(offset[0])
+        print(f"shape-likelihood: dr={dr:.2f} theta={math.degrees(theta):.1f} {kind}: angle error "
+              f"{math.degrees(angle_error):.2f} deg (z {angle_error / sigma_angle:.2f}), offset error "
+              f"{offset_error * 1e3:.3f} mm (z {offset_error / sigma_offset:.2f})")  # fmt: skip
 
 
 def loop() -> None:
@@ -227,7 +287,7 @@ def loop() -> None:
 
 
 SECTIONS: dict[str, Callable[[], None]] = {
-    "push": push, "move": move, "likelihood": likelihood, "cost": cost, "loop": loop,
+    "push": push, "move": move, "likelihood": likelihood, "cost": cost, "shape-cost": shape_cost, "shape-likelihood": shape_likelihood, "loop": loop,
 }  # fmt: skip
 
 if __name__ == "__main__":

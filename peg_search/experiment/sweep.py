@@ -29,7 +29,7 @@ from peg_search.errors import InvalidParameterError, UnknownNameError
 from peg_search.experiment.backends import Backend, make_backend
 from peg_search.experiment.conditions import Conditions
 from peg_search.experiment.storage import ResultsStore, TrialRow, log_folder, write_files
-from peg_search.experiment.trial import TrialConfig
+from peg_search.experiment.trial import TrialConfig, strategy_parameters
 from peg_search.experiment.worker import SweepTask, TaskOutput
 from peg_search.sim.config import SceneConfig, WorldConditions, without_later_defaults
 from peg_search.sim.robots import DEFAULT_ROBOT, joint_friction, robot_named
@@ -124,10 +124,7 @@ class SweepConfig:
             d["scene"].pop("robot")
         if self.conditions.ideal:
             d.pop("conditions")
-        d["strategies"] = {
-            m: dataclasses.asdict(c) if dataclasses.is_dataclass(c) and not isinstance(c, type) else c
-            for m, c in sorted(self.strategies.items())
-        }
+        d["strategies"] = {m: strategy_parameters(c) for m, c in sorted(self.strategies.items())}
         return d
 
     def experiment_hash(self) -> str:

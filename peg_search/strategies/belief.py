@@ -31,6 +31,12 @@ from peg_search.strategies.belief_model import (
     TiltLine,
     fit_tilt_line,
 )
+from peg_search.strategies.polygon_model import (
+    BoxMoveObservation,
+    FootprintBelief,
+    PolygonPushObservation,
+    boundary_points,
+)
 from peg_search.strategies.tilt import tilt_angle
 from peg_search.validation import bounded, validate
 
@@ -80,6 +86,8 @@ class BeliefConfig:
         offset_bias: Measured chord offset minus the two-circle model's [m].
         outlier: Floor of the tilt line's Gaussian likelihood, for a fit gone wrong [-].
         move_confidence: b's mass within the drop radius of its mode needed to Move, else push [-].
+        retilt_confidence: A polygonal peg only: after a tilt from where the peg is, the P(o_i) that
+            suffices to Move (another tilt from there refits the same chord) [-].
         move_speed: Peak speed of a Move [m/s].
         move_accel: Peak acceleration of a Move [m/s^2].
         lead: The Move's command runs this far ahead of the stop point, for the friction lag of the
@@ -106,6 +114,9 @@ class BeliefConfig:
             that the face settles flush on a plate that is not level before the reference pose is
             taken (with the press's stiff gains the face stays level and rests on the plate's
             uphill rim, and settling flush during the push reads as a tilt).
+        yaw_std: A polygonal peg only: the standard deviation of the hole's yaw about the peg's,
+            which the robot does not know. It widens the tilt line's likelihood and shrinks the
+            drop square (``docs/shapes.md``) [rad].
     """
 
     force: float = bounded(60.0, unit="N", low=0.0, low_open=True)
@@ -137,6 +148,7 @@ class BeliefConfig:
     offset_bias: float = bounded(-0.00005, unit="m")
     outlier: float = bounded(1e-3, low=0.0, high=1.0)
     move_confidence: float = bounded(0.5, low=0.0, high=1.0)
+    retilt_confidence: float = bounded(0.1, low=0.0, high=1.0)
     move_speed: float = bounded(0.04, unit="m/s", low=0.0, low_open=True)
     move_accel: float = bounded(0.3, unit="m/s^2", low=0.0, low_open=True)
     lead: float = bounded(0.0015, unit="m", low=0.0)
@@ -154,6 +166,10 @@ class BeliefConfig:
     seat_max_time: float = bounded(1.2, unit="s", low=0.0)
     seat_still: float = bounded(math.radians(0.02), unit="rad", low=0.0)
     seat_damping: float = bounded(0.1, unit="N m s/rad", low=0.0)
+    yaw_std: float = bounded(math.radians(1.0), unit="rad", low=0.0, high=math.radians(10.0))
+
+    #: Fields added after sweeps were stored: left out of a sweep's hash at their defaults.
+    later_fields: ClassVar[tuple[str, ...]] = ("retilt_confidence", "yaw_std")
 
     def __post_init__(self) -> None:
         validate(self)
@@ -176,6 +192,7 @@ class _Push:
 
     angle: float
     t_start: float
+    point_in_world: np.ndarray | None = None
     positions_seat: list[np.ndarray] = field(default_factory=list)
     rotations_seat: list[np.ndarray] = field(default_factory=list)
     position_reference: np.ndarray = field(default_factory=lambda: np.zeros(3))
@@ -263,24 +280,38 @@ class BeliefSearch(SearchStrategy):
         self.attempts += 1
         centre = context.position_start_in_world[:2].copy()
         keep = c.keep_belief and self.belief is not None and self.belief.plausible(c.rule_out)
+        peg, hole = context.peg_footprint, context.hole_footprint
+        self._polygon = peg is not None and hole is not None and peg.shape != "round"
         if not keep:
-            self.belief = GridBelief(
-                centre,
-                context.hole_radius - context.peg_radius,
-                context.hole_radius + context.peg_radius,
-                c.grid_step,
-                c.refine_step,
-            )
+            if peg is not None and hole is not None and self._polygon:
+                self.belief = FootprintBelief.over(centre, peg, hole, c.grid_step, c.refine_step)
+            else:
+                self.belief = GridBelief(
+                    centre,
+                    context.hole_radius - context.peg_radius,
+                    context.hole_radius + context.peg_radius,
+                    c.grid_step,
+                    c.refine_step,
+                )
             self._start_xy = centre
         self._peg_centre = centre
         self._plate = context  # the context with the orientation of the plate's face, once seen
-        self._drop_radius = c.drop_fraction * (context.hole_radius - context.peg_radius)
+        if peg is not None and hole is not None and self._polygon:
+            # The aligned peg drops once its centre is within half the clearance on each axis; a
+            # peg turned by psi against the hole is wider by a_x (cos psi - 1) + a_y sin psi.
+            (ax, ay), (bx, by) = peg.half_size_xy, hole.half_size_xy
+            cos, sin = math.cos(c.yaw_std), math.sin(c.yaw_std)
+            half_clearance = min(bx - ax * cos - ay * sin, by - ay * cos - ax * sin)
+            self._drop_radius = c.drop_fraction * half_clearance
+        else:
+            self._drop_radius = c.drop_fraction * (context.hole_radius - context.peg_radius)
         self._push: _Push | None = None
         self._move: _Move | None = None
         self._settle_until: float | None = None
         self._probes = 0
         self._failure: str | None = None
         self._mode: np.ndarray | None = None
+        self._tilted_here = False
         gains = context.press_gains
         self._tilt_gains = dataclasses.replace(
             gains,
@@ -353,15 +384,26 @@ class BeliefSearch(SearchStrategy):
                 f"belief empty: every hypothesis ruled out after {len(belief.observations)} observations"
             )
             return
-        self._mode = belief.mode()
-        if belief.observations and self._drop_probability() >= c.move_confidence:
-            self._settle_until = time + c.settle_time
-            return
+        if isinstance(belief, FootprintBelief):
+            self._mode = belief.drop_target(self._drop_radius)
+        else:
+            self._mode = belief.mode()
+        if belief.observations:
+            p_drop = self._drop_probability()
+            # A polygonal peg tilts about the same chord wherever it is pushed: after a tilt from
+            # here, another one refits that line, so a likely enough Move is worth more.
+            retilt = self._tilted_here and p_drop >= c.retilt_confidence
+            if p_drop >= c.move_confidence or retilt:
+                self._settle_until = time + c.settle_time
+                return
         if self._probes >= c.max_probes:
             self._failure = f"no drop after {self._probes} pushes on this approach"
             return
-        angles = c.first_angle + 2.0 * math.pi * np.arange(c.n_angles) / c.n_angles
         self._probes += 1
+        if isinstance(belief, FootprintBelief):
+            self._push = self._polygon_push(belief, time)
+            return
+        angles = c.first_angle + 2.0 * math.pi * np.arange(c.n_angles) / c.n_angles
         if not belief.observations:  # b_0 is uniform in direction: every angle is as good
             self._push = _Push(float(angles[0]), time)
             return
@@ -375,6 +417,29 @@ class BeliefSearch(SearchStrategy):
             c.lapse,
         )
         self._push = _Push(float(angles[int(np.argmax(p_tilt))]), time)
+
+    def _polygon_push(self, belief: FootprintBelief, time: float) -> _Push:
+        """The next push at a boundary point (a vertex or one of ``n_angles`` along the edges).
+
+        Before a tilt from here: the point likeliest to tilt, P(o_t | b, q). After one, a tilt
+        anywhere would refit the same chord, so the point whose outcome is least certain, the
+        largest binary entropy :math:`H(P(o_t \\mid b, q))`: it tells on which side of q the
+        chord lies.
+        """
+        c = self.config
+        points = boundary_points(
+            belief.peg_footprint.vertices_xy, c.n_angles, c.first_angle / (2.0 * math.pi)
+        )
+        w, p, _ = belief.push_tilt_probabilities(
+            self._peg_centre, points, c.tilt_margin, c.tilt_width, c.lapse
+        )
+        p_tilt = np.clip(w @ p, 1e-12, 1.0 - 1e-12)
+        if self._tilted_here:
+            score = -(p_tilt * np.log(p_tilt) + (1.0 - p_tilt) * np.log(1.0 - p_tilt))
+        else:
+            score = p_tilt
+        q = points[int(np.argmax(score))]
+        return _Push(math.atan2(q[1], q[0]), time, np.array([q[0], q[1], 0.0]))
 
     def _line_spread(self, start_xy: np.ndarray) -> tuple[np.ndarray, float, float]:
         """The Move's line from ``start_xy`` through b's mode, and b along it.
@@ -406,11 +471,23 @@ class BeliefSearch(SearchStrategy):
         fine = self.belief.mass_within(self._mode, self._drop_radius)
         return max(fine, self._line_spread(self._peg_centre)[2])
 
-    def _observe(self, observation: PushObservation | MoveObservation, time: float) -> None:
+    def _observe(
+        self,
+        observation: PushObservation | PolygonPushObservation | MoveObservation | BoxMoveObservation,
+        time: float,
+    ) -> None:
         assert self.belief is not None
         self.belief.update(observation)
+        if isinstance(observation, PolygonPushObservation):
+            self._tilted_here = self._tilted_here or observation.tilted
+        elif isinstance(observation, BoxMoveObservation):
+            self._tilted_here = False
         self._decide(time)
-        if isinstance(observation, PushObservation) and observation.tilted and self._push is not None:
+        if (
+            isinstance(observation, PushObservation | PolygonPushObservation)
+            and observation.tilted
+            and self._push is not None
+        ):
             # After a tilt the peg needs time to sit flat again before the next reference pose.
             self._push.t_start += self.config.settle_time
 
@@ -451,7 +528,10 @@ class BeliefSearch(SearchStrategy):
                 # White noise from second differences (variance 6 sigma^2): blind to smooth motion.
                 curvature = np.diff(np.array(push.positions_seat), n=2, axis=0)
                 push.position_noise = float(np.sqrt(np.mean(curvature**2) / 6.0))
-        rim_in_world = ctx.peg_radius * np.array([math.cos(push.angle), math.sin(push.angle), 0.0])
+        if push.point_in_world is None:
+            rim_in_world = ctx.peg_radius * np.array([math.cos(push.angle), math.sin(push.angle), 0.0])
+        else:
+            rim_in_world = push.point_in_world
         if push.t_release is None:
             self._detect(push, t, kin, rim_in_world)
             if push.tilted and push.filtered >= c.release_tilt and push.line is None:
@@ -535,19 +615,14 @@ class BeliefSearch(SearchStrategy):
         self._push = None
         centre = push.position_reference[:2].copy()
         line = self._fit(push) if push.tilted else None
-        if line is not None and line.offset >= ctx.peg_radius * math.cos(push.angle - line.normal_angle) - (
-            0.5 * c.tilt_margin
-        ):
-            # A line through (or beyond) the pushed rim point is no chord: the peg pivoted about
-            # the point it was pushed at (the face settling, not a tilt into the hole), so the
-            # point is supported: o_s.
-            line = None
-        observation = PushObservation(
-            centre,
-            push.angle,
-            line,
-            ctx.peg_radius,
-            ctx.hole_radius,
+        if line is not None:
+            normal = np.array([math.cos(line.normal_angle), math.sin(line.normal_angle)])
+            if line.offset >= float(rim_in_world[:2] @ normal) - 0.5 * c.tilt_margin:
+                # A line through (or beyond) the pushed rim point is no chord: the peg pivoted
+                # about the point it was pushed at (the face settling, not a tilt into the hole),
+                # so the point is supported: o_s.
+                line = None
+        terms = (
             c.tilt_margin,
             c.tilt_width,
             c.lapse,
@@ -556,6 +631,13 @@ class BeliefSearch(SearchStrategy):
             c.offset_bias,
             c.outlier,
         )
+        observation: PushObservation | PolygonPushObservation
+        peg, hole = ctx.peg_footprint, ctx.hole_footprint
+        if push.point_in_world is not None and peg is not None and hole is not None:
+            point = push.point_in_world[:2].copy()
+            observation = PolygonPushObservation(centre, point, line, peg, hole, *terms, c.yaw_std)
+        else:
+            observation = PushObservation(centre, push.angle, line, ctx.peg_radius, ctx.hole_radius, *terms)
         self._observe(observation, time)
 
     def _gains_in_release(self, progress: float) -> ImpedanceGains:
@@ -589,8 +671,9 @@ class BeliefSearch(SearchStrategy):
             if time - move.t_stopped >= c.dwell_time:
                 self._move = None
                 self._peg_centre = xy.copy()
-                observation = MoveObservation(np.array(move.path), self._drop_radius, c.drop_width, c.miss)
-                self._observe(observation, time)
+                path = np.array(move.path)
+                move_type = BoxMoveObservation if self._polygon else MoveObservation
+                self._observe(move_type(path, self._drop_radius, c.drop_width, c.miss), time)
                 return self._act(time, kin)
             target = (
                 move.held_xy
