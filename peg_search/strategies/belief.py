@@ -113,7 +113,9 @@ class BeliefConfig:
         flush_seat: Whether the seat before a push holds roll and pitch with the push's gains, so
             that the face settles flush on a plate that is not level before the reference pose is
             taken (with the press's stiff gains the face stays level and rests on the plate's
-            uphill rim, and settling flush during the push reads as a tilt).
+            uphill rim, and settling flush during the push reads as a tilt). Round pegs only: a
+            square's or a rectangle's centre may lie off its support region, where a compliant
+            seat tips the peg into the hole.
         yaw_std: A polygonal peg only: the standard deviation of the hole's yaw about the peg's,
             which the robot does not know. It widens the tilt line's likelihood and shrinks the
             drop square (``docs/shapes.md``) [rad].
@@ -322,7 +324,10 @@ class BeliefSearch(SearchStrategy):
                 gains.damping_rotation_in_tool[2],
             ),
         )
-        self._seat_force = max(context.press_force, c.seat_force) if c.flush_seat else context.press_force
+        # A polygon's centre may lie off its support region (a strip along one edge), where a
+        # compliant seat tips it into the hole: the flush seat is the round peg's only.
+        self._flush = c.flush_seat and not self._polygon
+        self._seat_force = max(context.press_force, c.seat_force) if self._flush else context.press_force
         self._seat_gains = dataclasses.replace(
             self._tilt_gains,
             damping_rotation_in_tool=(c.seat_damping, c.seat_damping, gains.damping_rotation_in_tool[2]),
@@ -498,7 +503,7 @@ class BeliefSearch(SearchStrategy):
         push = self._push
         assert push is not None
         t = time - push.t_start - c.seat_time
-        if t >= 0.0 and not push.referenced and c.flush_seat and time - push.t_start < c.seat_max_time:
+        if t >= 0.0 and not push.referenced and self._flush and time - push.t_start < c.seat_max_time:
             # The seat goes on while the face still turns (settling flush on a plate that is not
             # level): the push starts from a face at rest.
             recent = push.rotations_seat[-_STILL_TICKS:]
@@ -511,7 +516,7 @@ class BeliefSearch(SearchStrategy):
                 push.positions_seat.append(kin.position_peg_in_world.copy())
                 push.rotations_seat.append(kin.rotation_peg_to_world.copy())
             seat = self._plate.press_at(self._peg_centre)
-            if c.flush_seat:  # compliant roll and pitch: the face settles flush on the plate
+            if self._flush:  # compliant roll and pitch: the face settles flush on the plate
                 seat = dataclasses.replace(
                     seat,
                     gains=self._seat_gains,
@@ -522,7 +527,7 @@ class BeliefSearch(SearchStrategy):
             push.position_reference = np.mean(push.positions_seat, axis=0)
             push.rotation_reference = _mean_rotation(push.rotations_seat)
             push.referenced = True
-            if c.flush_seat:  # the face lies flush: hold the plate's orientation from now on
+            if self._flush:  # the face lies flush: hold the plate's orientation from now on
                 self._plate = self._plate._replace(rpy_d=rpy_of(push.rotation_reference))
             if len(push.positions_seat) > 3:
                 # White noise from second differences (variance 6 sigma^2): blind to smooth motion.
