@@ -298,3 +298,13 @@ def test_belief_search_off_the_ideal_world(label, conditions, max_epsilon_deg):
     result = run_trial(config)
     _assert_searched(result, f"{label}: {result.reason}")
     assert result.metrics.direction_error_deg < max_epsilon_deg, label
+
+
+def test_a_search_never_started_has_no_estimate():
+    """An aligned start (the peg drops into the hole in Approach) never starts the search: the
+    trial still asks for the estimate, which is then None, not an error."""
+    assert BeliefSearch().estimate() is None
+    config = TrialConfig(method="belief", dr=0.0, theta=0.0, time_limit=8.0)
+    result = run_trial(config)
+    assert result.outcome in ("success", "fail"), result.reason
+    assert "Error" not in result.reason, result.reason

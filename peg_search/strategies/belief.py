@@ -272,6 +272,7 @@ class BeliefSearch(SearchStrategy):
         self.attempts = 0
         self._snapshot: BeliefSnapshot | None = None
         self._snapshot_of: np.ndarray | None = None  # the log-weights ``_snapshot`` was taken of
+        self._mode: np.ndarray | None = None  # b's mode; None until start() (an aligned start never searches)
 
     # --- the interface --------------------------------------------------------------------------
 
@@ -312,7 +313,7 @@ class BeliefSearch(SearchStrategy):
         self._settle_until: float | None = None
         self._probes = 0
         self._failure: str | None = None
-        self._mode: np.ndarray | None = None
+        self._mode = None
         self._tilted_here = False
         gains = context.press_gains
         self._tilt_gains = dataclasses.replace(
