@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -13,9 +14,10 @@ from peg_search.control.fsm import PRESS_GAINS
 from peg_search.control.impedance import PEG_DOWN_RPY, Command, ImpedanceGains
 from peg_search.experiment.metrics import Metrics
 from peg_search.experiment.rig import Rig
-from peg_search.experiment.trial import TrialLog, TrialResult, state_names
+from peg_search.experiment.trial import TrialConfig, TrialLog, TrialResult, TrialRunner, state_names
 from peg_search.sim.config import SceneConfig
 from peg_search.sim.model import Scene, load_scene
+from peg_search.strategies import BeliefSearch
 
 
 @pytest.fixture(scope="session")
@@ -65,6 +67,24 @@ def pressed() -> Callable[..., tuple[Driver, np.ndarray]]:
         return driver, centre
 
     return make
+
+
+@pytest.fixture
+def first_observation() -> Callable[[TrialConfig], tuple[Any, np.ndarray]]:
+    """Runs a belief trial until its belief holds one observation: (that observation, the true v at it)."""
+
+    def run(config: TrialConfig) -> tuple[Any, np.ndarray]:
+        runner = TrialRunner(config)
+        strategy = runner.strategy
+        assert isinstance(strategy, BeliefSearch)
+        while not (strategy.belief is not None and strategy.belief.observations):
+            assert not runner.done, runner.fsm.reason
+            runner.tick()
+        observation = strategy.belief.observations[0]
+        hole = np.array(config.scene.hole_position[:2])
+        return observation, hole - observation.peg_centre_xy_in_world
+
+    return run
 
 
 #: The example strategy plugin, an installable package of its own.

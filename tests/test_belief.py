@@ -103,28 +103,23 @@ def test_config_is_validated():
         BeliefConfig(drop_fraction=1.5)
 
 
-def _first_push(dr: float, theta: float, angle: float) -> tuple[PushObservation, np.ndarray]:
+def _first_push(
+    first_observation, dr: float, theta: float, angle: float
+) -> tuple[PushObservation, np.ndarray]:
     """The first push of a trial at rim angle ``angle``, and the true v at its reference."""
     config = TrialConfig(method="belief", dr=dr, theta=theta,
                          strategy=BeliefConfig(n_angles=1, first_angle=angle, max_probes=1))  # fmt: skip
-    runner = TrialRunner(config)
-    strategy = runner.strategy
-    assert isinstance(strategy, BeliefSearch)
-    while not (strategy.belief is not None and strategy.belief.observations):
-        assert not runner.done, runner.fsm.reason
-        runner.tick()
-    observation = strategy.belief.observations[0]
+    observation, v = first_observation(config)
     assert isinstance(observation, PushObservation)
-    hole = np.array(config.scene.hole_position[:2])
-    return observation, hole - observation.peg_centre_xy_in_world
+    return observation, v
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2, 3])
-def test_simulated_tilt_line_lies_where_the_model_predicts(seed):
+def test_simulated_tilt_line_lies_where_the_model_predicts(seed, first_observation):
     """For random v, MuJoCo's tilt line is the model's chord within the likelihood's stated sigmas."""
     rng = np.random.default_rng(seed)
     dr, theta = rng.uniform(0.0067, 0.015), rng.uniform(-math.pi, math.pi)
-    observation, v = _first_push(dr, theta, theta + rng.uniform(-0.3, 0.3))
+    observation, v = _first_push(first_observation, dr, theta, theta + rng.uniform(-0.3, 0.3))
     assert observation.line is not None, "a push towards the hole tilts"
     d = float(np.linalg.norm(v))
     sigma_angle, sigma_offset = observation.sigmas()
@@ -142,8 +137,8 @@ def test_simulated_tilt_line_lies_where_the_model_predicts(seed):
     assert exact.log_likelihood((observation.peg_centre_xy_in_world + v)[None])[0] > -0.5 * 9.0 * 2
 
 
-def test_a_push_on_the_support_side_does_not_tilt():
-    observation, v = _first_push(0.010, math.radians(40.0), math.radians(40.0 + 180.0))
+def test_a_push_on_the_support_side_does_not_tilt(first_observation):
+    observation, v = _first_push(first_observation, 0.010, math.radians(40.0), math.radians(40.0 + 180.0))
     assert observation.line is None
     p = tilt_probability(v[None], observation.angle, R_PEG, R_HOLE, BeliefConfig().tilt_margin,
                          BeliefConfig().tilt_width, 0.0)  # fmt: skip

@@ -11,10 +11,10 @@ import pytest
 from scipy.spatial import ConvexHull
 
 from peg_search.experiment.sweep import SweepConfig
-from peg_search.experiment.trial import TrialConfig, TrialRunner, run_trial
+from peg_search.experiment.trial import TrialConfig, run_trial
 from peg_search.shapes import footprint
 from peg_search.sim.config import SceneConfig
-from peg_search.strategies import BeliefConfig, BeliefSearch
+from peg_search.strategies import BeliefConfig
 from peg_search.strategies.belief_model import TiltLine
 from peg_search.strategies.polygon_model import (
     BoxMoveObservation,
@@ -166,7 +166,7 @@ def test_a_default_belief_sweep_keeps_the_stored_hash():
 
 
 @pytest.mark.parametrize(("dr_mm", "theta_deg"), [(8.0, 30.0), (13.0, 65.0), (11.0, 0.0)])
-def test_simulated_tilt_line_lies_where_the_polygon_model_predicts(dr_mm, theta_deg):
+def test_simulated_tilt_line_lies_where_the_polygon_model_predicts(dr_mm, theta_deg, first_observation):
     """The first push (at the corner towards the hole) tilts; MuJoCo's line is the chord within 3 sigma.
 
     Two L-shaped supports (a diagonal chord) and one strip (the hole's edge as the chord).
@@ -174,15 +174,8 @@ def test_simulated_tilt_line_lies_where_the_polygon_model_predicts(dr_mm, theta_
     config = BeliefConfig(max_probes=1)
     trial = TrialConfig(method="belief", dr=dr_mm * 1e-3, theta=math.radians(theta_deg), strategy=config,
                         scene=SceneConfig(peg_shape="square", peg_size=SHAPES["square"]))  # fmt: skip
-    runner = TrialRunner(trial)
-    strategy = runner.strategy
-    assert isinstance(strategy, BeliefSearch)
-    while not (strategy.belief is not None and strategy.belief.observations):
-        assert not runner.done, runner.fsm.reason
-        runner.tick()
-    observation = strategy.belief.observations[0]
+    observation, v = first_observation(trial)
     assert isinstance(observation, PolygonPushObservation) and observation.line is not None
-    v = np.array(trial.scene.hole_position[:2]) - observation.peg_centre_xy_in_world
     n_hat, offset, length = support_chord(observation.peg_footprint, observation.hole_footprint, v[None])
     line = observation.line
     sigma_angle = math.hypot(line.angle_std, config.angle_floor, config.yaw_std)

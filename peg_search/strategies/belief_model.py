@@ -28,11 +28,34 @@ __all__ = [
     "TiltLine",
     "chord_offset",
     "fit_tilt_line",
+    "no_drop_log_likelihood",
+    "square_offsets",
     "tilt_log_likelihood",
     "tilt_probability",
 ]
 
 _LOG_FLOOR = -700.0
+
+
+def square_offsets(half_width: float, step: float) -> np.ndarray:
+    """Offsets of a square grid of spacing ``step`` covering ``[-half_width, half_width]^2`` [m].
+
+    The grid has :math:`2 \\lceil \text{half\\_width} / \text{step} \rceil + 1` points a side, row
+    by row (x outer), shape (m, 2).
+    """
+    n = math.ceil(half_width / step)
+    axis = np.arange(-n, n + 1) * step
+    x, y = np.meshgrid(axis, axis, indexing="ij")
+    return np.stack([x.ravel(), y.ravel()], axis=1)
+
+
+def no_drop_log_likelihood(distance: np.ndarray, drop_radius: float, width: float, miss: float) -> np.ndarray:
+    """Log p(not o_i | h) for a path at ``distance`` [m] from each hypothesis (the models' shared step).
+
+    .. math:: \\log\\Big(1 - (1 - \\mu)\\,\\sigma\big((\rho - \\delta) / w\big)\\Big)
+    """
+    z = np.clip((drop_radius - distance) / width, -50, 50)
+    return np.log(1.0 - (1.0 - miss) / (1.0 + np.exp(-z)))
 
 
 def chord_offset(distance: np.ndarray, peg_radius: float, hole_radius: float) -> np.ndarray:
@@ -360,8 +383,8 @@ class MoveObservation:
 
     def log_likelihood(self, hole_xy_in_world: np.ndarray, blur: float = 0.0) -> np.ndarray:
         """The log-likelihood log p(no drop | h) of hypotheses h, shape (n, 2) [m]; ``blur`` widens it [m]."""
-        z = np.clip((self.drop_radius - self.distance(hole_xy_in_world)) / (self.width + blur), -50, 50)
-        return np.log(1.0 - (1.0 - self.miss) / (1.0 + np.exp(-z)))
+        distance = self.distance(hole_xy_in_world)
+        return no_drop_log_likelihood(distance, self.drop_radius, self.width + blur, self.miss)
 
 
 class Observation(Protocol):
@@ -403,10 +426,7 @@ class GridBelief:
     observations: list[Observation] = field(init=False, default_factory=list)
 
     def __post_init__(self) -> None:
-        n = math.ceil(self.outer_radius / self.step)
-        axis = (np.arange(-n, n + 1)) * self.step
-        x, y = np.meshgrid(axis, axis, indexing="ij")
-        rel = np.stack([x.ravel(), y.ravel()], axis=1)
+        rel = square_offsets(self.outer_radius, self.step)
         radius = np.hypot(rel[:, 0], rel[:, 1])
         keep = (radius > self.inner_radius) & (radius < self.outer_radius)
         self.points_xy_in_world = self.centre_xy_in_world + rel[keep]
@@ -441,10 +461,7 @@ class GridBelief:
         best = self.points_xy_in_world[int(np.argmax(self.log_weight))]
         if not self.observations:
             return best.copy()
-        n = math.ceil(1.5 * self.step / self.refine_step)
-        axis = np.arange(-n, n + 1) * self.refine_step
-        x, y = np.meshgrid(axis, axis, indexing="ij")
-        fine = best + np.stack([x.ravel(), y.ravel()], axis=1)
+        fine = best + square_offsets(1.5 * self.step, self.refine_step)
         return fine[int(np.argmax(self.log_posterior(fine)))].copy()
 
     def mass_within(self, point_xy_in_world: np.ndarray, radius: float, window: float = 0.001) -> float:
@@ -456,11 +473,7 @@ class GridBelief:
         """
         near = np.linalg.norm(self.points_xy_in_world - point_xy_in_world, axis=1) <= window
         local = float(self.weights()[near].sum())
-        step = max(self.refine_step, radius / 8.0)
-        n = math.ceil(window / step)
-        axis = np.arange(-n, n + 1) * step
-        x, y = np.meshgrid(axis, axis, indexing="ij")
-        rel = np.stack([x.ravel(), y.ravel()], axis=1)
+        rel = square_offsets(window, max(self.refine_step, radius / 8.0))
         rel = rel[np.hypot(rel[:, 0], rel[:, 1]) <= window]
         log_p = self.log_posterior(point_xy_in_world + rel)
         if not np.isfinite(log_p).any():

@@ -32,7 +32,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from peg_search.shapes import Footprint
-from peg_search.strategies.belief_model import GridBelief, TiltLine, tilt_log_likelihood
+from peg_search.strategies.belief_model import (
+    GridBelief,
+    TiltLine,
+    no_drop_log_likelihood,
+    square_offsets,
+    tilt_log_likelihood,
+)
 
 __all__ = [
     "BoxMoveObservation",
@@ -435,8 +441,7 @@ class BoxMoveObservation:
         near = np.all((hole_xy_in_world > low) & (hole_xy_in_world < high), axis=1)
         result = np.zeros(len(hole_xy_in_world))
         distance = box_distance(hole_xy_in_world[near], self.simplified)
-        z = np.clip((self.drop_radius - distance) / width, -50, 50)
-        result[near] = np.log(1.0 - (1.0 - self.miss) / (1.0 + np.exp(-z)))
+        result[near] = no_drop_log_likelihood(distance, self.drop_radius, width, self.miss)
         return result
 
 
@@ -495,11 +500,7 @@ class FootprintBelief(GridBelief):
         """
         near = np.max(np.abs(self.points_xy_in_world - point_xy_in_world), axis=1) <= window
         local = float(self.weights()[near].sum())
-        step = max(self.refine_step, radius / 8.0)
-        n = math.ceil(window / step)
-        axis = np.arange(-n, n + 1) * step
-        x, y = np.meshgrid(axis, axis, indexing="ij")
-        rel = np.stack([x.ravel(), y.ravel()], axis=1)
+        rel = square_offsets(window, max(self.refine_step, radius / 8.0))
         log_p = self.log_posterior(point_xy_in_world + rel)
         if not np.isfinite(log_p).any():
             return 0.0
@@ -530,10 +531,8 @@ class FootprintBelief(GridBelief):
         if not self.observations:
             return best
         step = max(self.refine_step, radius / 8.0)
-        n = math.ceil(window / step)
-        axis = np.arange(-n, n + 1) * step
-        x, y = np.meshgrid(axis, axis, indexing="ij")
-        rel = np.stack([x.ravel(), y.ravel()], axis=1)
+        n = math.ceil(window / step)  # square_offsets' points per side: 2 n + 1
+        rel = square_offsets(window, step)
         log_p = self.log_posterior(best + rel)
         if not np.isfinite(log_p).any():
             return best
