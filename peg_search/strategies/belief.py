@@ -102,6 +102,15 @@ class BeliefConfig:
         rule_out: A hypothesis whose log-likelihood falls below this is ruled out; when all are,
             the search fails [-].
         max_probes: Pushes allowed per approach before the search fails [-].
+        max_offset_std: A tilt whose line's offset deviation is still above this when the push
+            ends counts as none (o_s): the face turned by a fraction of a degree about no line
+            (settling on a plate that is not level, the joints' friction giving way), where a tilt
+            into the hole grows over the hold and its line is fitted to within tenths of a
+            millimetre [m].
+        reposition_gain: Round pegs: the peg goes back to the search start, before it pushes, when
+            the likeliest push from there is likelier to tilt than the likeliest from where it is
+            by at least this (a Move that missed can leave the peg where no push reaches what b
+            still holds); 1 never goes back [-].
         keep_belief: Whether a re-approach after Reset (``--retries``) keeps b.
         seat_max_time: Longest seat: it goes on past ``seat_time`` while the face turns by more than
             ``seat_still`` within 0.2 s (``flush_seat`` only) [s].
@@ -161,6 +170,8 @@ class BeliefConfig:
     miss: float = bounded(0.05, low=0.0, high=1.0, low_open=True, high_open=True)
     rule_out: float = bounded(-20.0, high=0.0, high_open=True)
     max_probes: int = bounded(12, low=1, integer=True)
+    max_offset_std: float = bounded(0.001, unit="m", low=0.0, low_open=True)
+    reposition_gain: float = bounded(0.2, low=0.0, high=1.0)
     keep_belief: bool = True
     flush_seat: bool = True
     tare: bool = True
@@ -204,6 +215,7 @@ class _Push:
     positions: list[np.ndarray] = field(default_factory=list)
     rotations: list[np.ndarray] = field(default_factory=list)
     filtered: float = 0.0
+    peak: float = 0.0  # the largest filtered tilt with the rim point going down [rad]
     on: bool = False
     on_since: float = math.inf
     t_release: float | None = None
@@ -311,6 +323,7 @@ class BeliefSearch(SearchStrategy):
         self._push: _Push | None = None
         self._move: _Move | None = None
         self._settle_until: float | None = None
+        self._target: np.ndarray | None = None  # where a Move back to the start goes, else None
         self._probes = 0
         self._failure: str | None = None
         self._mode = None
@@ -405,23 +418,24 @@ class BeliefSearch(SearchStrategy):
         if self._probes >= c.max_probes:
             self._failure = f"no drop after {self._probes} pushes on this approach"
             return
-        self._probes += 1
         if isinstance(belief, FootprintBelief):
+            self._probes += 1
             self._push = self._polygon_push(belief, time)
             return
         angles = c.first_angle + 2.0 * math.pi * np.arange(c.n_angles) / c.n_angles
         if not belief.observations:  # b_0 is uniform in direction: every angle is as good
+            self._probes += 1
             self._push = _Push(float(angles[0]), time)
             return
-        p_tilt = belief.tilt_probabilities(
-            self._peg_centre,
-            angles,
-            ctx.peg_radius,
-            ctx.hole_radius,
-            c.tilt_margin,
-            c.tilt_width,
-            c.lapse,
-        )
+        terms = (angles, ctx.peg_radius, ctx.hole_radius, c.tilt_margin, c.tilt_width, c.lapse)
+        p_tilt = belief.tilt_probabilities(self._peg_centre, *terms)
+        if c.reposition_gain < 1.0 and float(np.linalg.norm(self._peg_centre - self._start_xy)) > belief.step:
+            p_start = belief.tilt_probabilities(self._start_xy, *terms)
+            if float(p_start.max()) >= float(p_tilt.max()) + c.reposition_gain:
+                self._target = self._start_xy.copy()
+                self._settle_until = time + c.settle_time
+                return
+        self._probes += 1
         self._push = _Push(float(angles[int(np.argmax(p_tilt))]), time)
 
     def _polygon_push(self, belief: FootprintBelief, time: float) -> _Push:
@@ -590,6 +604,8 @@ class BeliefSearch(SearchStrategy):
         rim_down = (delta @ rim_in_world)[2] < rim_in_world[2] - 0.5 * math.sin(c.tilt_threshold) * (
             np.linalg.norm(rim_in_world)
         )
+        if rim_down:
+            push.peak = max(push.peak, push.filtered)
         if angle >= c.fit_min_tilt and rim_down:
             push.positions.append(kin.position_peg_in_world.copy())
             push.rotations.append(kin.rotation_peg_to_world.copy())
@@ -623,10 +639,11 @@ class BeliefSearch(SearchStrategy):
         line = self._fit(push) if push.tilted else None
         if line is not None:
             normal = np.array([math.cos(line.normal_angle), math.sin(line.normal_angle)])
-            if line.offset >= float(rim_in_world[:2] @ normal) - 0.5 * c.tilt_margin:
+            pivot = line.offset >= float(rim_in_world[:2] @ normal) - 0.5 * c.tilt_margin
+            if pivot or line.offset_std > c.max_offset_std:
                 # A line through (or beyond) the pushed rim point is no chord: the peg pivoted
-                # about the point it was pushed at (the face settling, not a tilt into the hole),
-                # so the point is supported: o_s.
+                # about the point it was pushed at (the face settling, not a tilt into the hole);
+                # nor is a rotation about no line. The point is supported: o_s.
                 line = None
         terms = (
             c.tilt_margin,
@@ -657,8 +674,14 @@ class BeliefSearch(SearchStrategy):
         c, belief = self.config, self.belief
         assert belief is not None and self._mode is not None
         start = kin.position_peg_in_world[:2].copy()
-        direction, spread, _ = self._line_spread(start)
-        stop = float((self._mode - start) @ direction) + c.stop_sigmas * spread
+        if self._target is not None:  # back to the search start: a straight line to it
+            offset = self._target - start
+            stop = float(np.linalg.norm(offset))
+            direction = offset / max(stop, 1e-9)
+            self._target = None
+        else:
+            direction, spread, _ = self._line_spread(start)
+            stop = float((self._mode - start) @ direction) + c.stop_sigmas * spread
         command_end = stop + c.lead
         duration = max(1.875 * command_end / c.move_speed, math.sqrt(5.7735 * command_end / c.move_accel))
         self._move = _Move(time, start, direction, stop, command_end, duration)
