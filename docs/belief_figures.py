@@ -8,7 +8,8 @@ Run from the repository root, all sections (a few minutes on one core) or some o
 Sections: push (time to a confirmed tilt against s, for three ramps), move (the Move's line keeping
 against speed), likelihood (the fitted tilt line against the model), cost (the strategy's time per
 tick), shape-cost and shape-likelihood (the same two on the square and rectangular pegs), loop
-(the trial loop against bare ``mj_step``). The full sweeps of ``docs/belief.md`` are
+(the trial loop against bare ``mj_step``), tilts (what a confirmed tilt looks like, ideal and
+under the realistic preset). The full sweeps of ``docs/belief.md`` are
 ``peg-search sweep`` commands; they are not repeated here. The trials are
 :class:`peg_search.experiment.trial.TrialRunner` with default settings unless the line says
 otherwise; the truth (the hole's position) is read only here, to score what the strategy did.
@@ -286,8 +287,48 @@ def loop() -> None:
               f"({w / bare:.2f}x)")  # fmt: skip
 
 
+def tilts() -> None:
+    """Every confirmed tilt of the 3 x 12 grid, ideal and under ``--preset realistic``.
+
+    For each: how far the face turned, how much of that the fit saw, the line's offset deviation.
+    """
+    from peg_search.experiment.conditions import preset
+
+    for name in ("ideal", "realistic"):
+        world = preset(name)
+        records: list[tuple[float, float, float]] = []
+        for dr in np.linspace(6.67, 15.0, 3):
+            for theta in np.linspace(-180.0, 180.0, 12):
+                config = TrialConfig(method="belief", dr=dr * 1e-3, theta=math.radians(theta),
+                                     conditions=world.conditions, noise=world.noise)  # fmt: skip
+                runner = TrialRunner(config)
+                strategy = runner.strategy
+                assert isinstance(strategy, BeliefSearch)
+                end_push = strategy._end_push
+
+                def recording(push: Any, t: float, rim: np.ndarray, end_push: Any = end_push, s: Any = strategy,
+                              records: list[tuple[float, float, float]] = records) -> None:  # fmt: skip
+                    if push.tilted:
+                        line = s._fit(push)
+                        records.append(
+                            (math.degrees(push.peak), math.degrees(line.tilt), line.offset_std * 1e3)
+                        )
+                    end_push(push, t, rim)
+
+                strategy._end_push = recording  # type: ignore[method-assign]
+                while not runner.tick():
+                    pass
+        table = np.array(sorted(records))
+        for low, high in ((0.0, 0.5), (0.5, 1.5), (1.5, 90.0)):
+            rows = table[(table[:, 0] >= low) & (table[:, 0] < high)]
+            if len(rows):
+                print(f"tilts: {name}: peak {low}-{high} deg: {len(rows)} tilts, turned {rows[:, 0].min():.2f}-"
+                      f"{rows[:, 0].max():.2f} deg, {rows[:, 1].min():.2f}-{rows[:, 1].max():.2f} deg within the fit, "
+                      f"offset deviation {rows[:, 2].min():.2f}-{rows[:, 2].max():.2f} mm")  # fmt: skip
+
+
 SECTIONS: dict[str, Callable[[], None]] = {
-    "push": push, "move": move, "likelihood": likelihood, "cost": cost, "shape-cost": shape_cost, "shape-likelihood": shape_likelihood, "loop": loop,
+    "push": push, "move": move, "likelihood": likelihood, "cost": cost, "shape-cost": shape_cost, "shape-likelihood": shape_likelihood, "loop": loop, "tilts": tilts,
 }  # fmt: skip
 
 if __name__ == "__main__":

@@ -303,3 +303,68 @@ def test_a_search_never_started_has_no_estimate():
     result = run_trial(config)
     assert result.outcome in ("success", "fail"), result.reason
     assert "Error" not in result.reason, result.reason
+
+
+def test_a_rotation_about_no_line_counts_as_no_tilt(monkeypatch):
+    """A push whose tilt never defines a line (offset deviation above ``max_offset_std`` at its end)
+    is o_s; the same push with a line fitted to a tenth of a millimetre stays o_t."""
+    config = BeliefConfig()
+    a = float(chord_offset(np.array(0.010), R_PEG, R_HOLE))
+    outcomes = []
+    for offset_std in (2.0 * config.max_offset_std, 0.1 * config.max_offset_std):
+        strategy = BeliefSearch(config)
+        strategy.start(_context())
+        push = strategy._push
+        assert push is not None and push.angle == config.first_angle
+        push.tilted, push.position_reference = True, np.array([0.6, 0.0, 0.2])
+        line = TiltLine(0.0, a, 0.01, offset_std, 0.005, 10)
+        monkeypatch.setattr(strategy, "_fit", lambda _push, line=line: line)
+        strategy._end_push(push, 1.0, np.array([R_PEG, 0.0, 0.0]))
+        observation = strategy.belief.observations[-1]  # type: ignore[union-attr]
+        assert isinstance(observation, PushObservation)
+        outcomes.append(observation.tilted)
+    assert outcomes == [False, True]
+
+
+def test_the_peg_goes_back_to_the_start_when_pushes_from_there_are_likelier_to_tilt():
+    """A Move that ended far out leaves b's hypotheses out of every push's reach: the next action
+    is a straight Move back to the search start, not a push; from the start it pushes again."""
+    strategy = BeliefSearch()
+    context = _context()
+    strategy.start(context)
+    start = context.position_start_in_world[:2]
+    belief = strategy.belief
+    assert belief is not None
+    # A broad tilt towards +x from the start: b is a wedge about 10 mm out, a push there at 0 deg
+    # would tilt; from 4 cm out no push reaches it, and no Move through b's mode is likely to drop.
+    a = float(chord_offset(np.array(0.010), R_PEG, R_HOLE))
+    belief.update(_push(start, 0.0, TiltLine(0.0, a, 0.3, 5e-4, 0.01, 10)))
+    far = start + np.array([0.040, 0.0])
+    assert strategy._drop_probability() < strategy.config.move_confidence
+    strategy._push, strategy._peg_centre = None, far.copy()
+    strategy._decide(2.0)
+    assert strategy._drop_probability() < strategy.config.move_confidence
+    assert strategy._push is None and strategy._settle_until is not None
+    np.testing.assert_array_equal(strategy._target, start)
+    kin = type("K", (), {"position_peg_in_world": np.array([*far, 0.2])})()
+    strategy._begin_move(2.1, kin)  # type: ignore[arg-type]
+    move = strategy._move
+    assert move is not None and move.stop == pytest.approx(0.040)
+    np.testing.assert_allclose(move.direction, [-1.0, 0.0], atol=1e-12)
+    strategy._move, strategy._settle_until, strategy._peg_centre = None, None, start.copy()
+    strategy._decide(3.0)
+    assert strategy._push is not None and strategy._target is None
+
+
+def test_belief_search_under_the_realistic_preset_on_the_downhill_side():
+    """``--preset realistic`` with the hole uphill of the peg (theta 180 deg): the first push, on the
+    downhill side, turns the face by a fraction of a degree about no line. Before the two rules
+    above it read as a tilt, the Moves went 2 cm the wrong way, and 12 pushes from there found
+    nothing; now it inserts."""
+    from peg_search.experiment.conditions import preset
+
+    realistic = preset("realistic")
+    config = TrialConfig(method="belief", dr=0.00667, theta=math.pi, conditions=realistic.conditions,
+                         noise=realistic.noise)  # fmt: skip
+    result = run_trial(config)
+    _assert_searched(result, result.reason)
