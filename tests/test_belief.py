@@ -368,3 +368,25 @@ def test_belief_search_under_the_realistic_preset_on_the_downhill_side():
                          noise=realistic.noise)  # fmt: skip
     result = run_trial(config)
     _assert_searched(result, result.reason)
+
+
+@pytest.mark.parametrize(
+    ("normal_deg", "inside_mm", "tilted"),
+    [(0.0, 0.9, False), (0.0, 1.5, True), (50.0, 0.9, True), (50.0, 0.5, False)],
+)
+def test_a_line_square_to_the_pushed_radius_near_the_rim_is_a_pivot(
+    monkeypatch, normal_deg, inside_mm, tilted
+):
+    """Pushed at 0 deg: a line square to the radius within s_0 (1.2 mm) of the rim point is the peg
+    pivoting about the point (o_s); one turned 50 deg away is a chord unless within s_0 / 2."""
+    strategy = BeliefSearch()
+    strategy.start(_context())
+    push = strategy._push
+    assert push is not None and push.angle == 0.0
+    push.tilted, push.position_reference = True, np.array([0.6, 0.0, 0.2])
+    normal = math.radians(normal_deg)
+    line = TiltLine(normal, R_PEG * math.cos(normal) - inside_mm * 1e-3, 0.005, 5e-5, 0.01, 10)
+    monkeypatch.setattr(strategy, "_fit", lambda _push: line)
+    strategy._end_push(push, 1.0, np.array([R_PEG, 0.0, 0.0]))
+    observation = strategy.belief.observations[-1]  # type: ignore[union-attr]
+    assert isinstance(observation, PushObservation) and observation.tilted is tilted

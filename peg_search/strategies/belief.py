@@ -102,6 +102,9 @@ class BeliefConfig:
         rule_out: A hypothesis whose log-likelihood falls below this is ruled out; when all are,
             the search fails [-].
         max_probes: Pushes allowed per approach before the search fails [-].
+        pivot_angle: A tilted line within ``tilt_margin`` of the pushed rim point whose normal is
+            within this of the pushed radius is a pivot about the point, not a chord (o_s); any
+            line within half the margin is [rad].
         max_offset_std: A tilt whose line's offset deviation is still above this when the push
             ends counts as none (o_s): the face turned by a fraction of a degree about no line
             (settling on a plate that is not level, the joints' friction giving way), where a tilt
@@ -170,6 +173,7 @@ class BeliefConfig:
     miss: float = bounded(0.05, low=0.0, high=1.0, low_open=True, high_open=True)
     rule_out: float = bounded(-20.0, high=0.0, high_open=True)
     max_probes: int = bounded(12, low=1, integer=True)
+    pivot_angle: float = bounded(math.radians(15.0), unit="rad", low=0.0, high=math.pi)
     max_offset_std: float = bounded(0.001, unit="m", low=0.0, low_open=True)
     reposition_gain: float = bounded(0.2, low=0.0, high=1.0)
     keep_belief: bool = True
@@ -639,10 +643,13 @@ class BeliefSearch(SearchStrategy):
         line = self._fit(push) if push.tilted else None
         if line is not None:
             normal = np.array([math.cos(line.normal_angle), math.sin(line.normal_angle)])
-            pivot = line.offset >= float(rim_in_world[:2] @ normal) - 0.5 * c.tilt_margin
+            inside = float(rim_in_world[:2] @ normal) - line.offset  # how far inside the rim point
+            square = abs(math.remainder(line.normal_angle - push.angle, 2.0 * math.pi)) <= c.pivot_angle
+            pivot = inside <= 0.5 * c.tilt_margin or (square and inside <= c.tilt_margin)
             if pivot or line.offset_std > c.max_offset_std:
                 # A line through (or beyond) the pushed rim point is no chord: the peg pivoted
-                # about the point it was pushed at (the face settling, not a tilt into the hole);
+                # about the point it was pushed at (the face settling, not a tilt into the hole),
+                # and so is one square to the pushed radius within the margin s_0 of the point;
                 # nor is a rotation about no line. The point is supported: o_s.
                 line = None
         terms = (
