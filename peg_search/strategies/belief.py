@@ -102,10 +102,10 @@ class BeliefConfig:
         rule_out: A hypothesis whose log-likelihood falls below this is ruled out; when all are,
             the search fails [-].
         max_probes: Pushes allowed per approach before the search fails [-].
-        pivot_angle: A tilted line within ``tilt_margin`` of the pushed rim point whose normal is
+        pivot_angle: Round pegs: a tilted line within ``tilt_margin`` of the pushed rim point whose normal is
             within this of the pushed radius is a pivot about the point, not a chord (o_s); any
             line within half the margin is [rad].
-        max_offset_std: A tilt whose line's offset deviation is still above this when the push
+        max_offset_std: Round pegs: a tilt whose line's offset deviation is still above this when the push
             ends counts as none (o_s): the face turned by a fraction of a degree about no line
             (settling on a plate that is not level, the joints' friction giving way), where a tilt
             into the hole grows over the hold and its line is fitted to within tenths of a
@@ -644,9 +644,11 @@ class BeliefSearch(SearchStrategy):
         if line is not None:
             normal = np.array([math.cos(line.normal_angle), math.sin(line.normal_angle)])
             inside = float(rim_in_world[:2] @ normal) - line.offset  # how far inside the rim point
-            square = abs(math.remainder(line.normal_angle - push.angle, 2.0 * math.pi)) <= c.pivot_angle
-            pivot = inside <= 0.5 * c.tilt_margin or (square and inside <= c.tilt_margin)
-            if pivot or line.offset_std > c.max_offset_std:
+            pivot = inside <= 0.5 * c.tilt_margin
+            if not self._polygon:  # measured on the round peg (docs/belief.md); polygons keep the above
+                square = abs(math.remainder(line.normal_angle - push.angle, 2.0 * math.pi)) <= c.pivot_angle
+                pivot = pivot or (square and inside <= c.tilt_margin) or line.offset_std > c.max_offset_std
+            if pivot:
                 # A line through (or beyond) the pushed rim point is no chord: the peg pivoted
                 # about the point it was pushed at (the face settling, not a tilt into the hole),
                 # and so is one square to the pushed radius within the margin s_0 of the point;
