@@ -307,23 +307,30 @@ def test_a_search_never_started_has_no_estimate():
 
 def test_a_rotation_about_no_line_counts_as_no_tilt(monkeypatch):
     """A push whose tilt never defines a line (offset deviation above ``max_offset_std`` at its end)
-    is o_s; the same push with a line fitted to a tenth of a millimetre stays o_t."""
+    and never grew to ``grown_tilt`` is o_s; the same push with a line fitted to a tenth of a
+    millimetre, or one that grew to degrees (a noisy fit of a real tilt), stays o_t."""
     config = BeliefConfig()
     a = float(chord_offset(np.array(0.010), R_PEG, R_HOLE))
     outcomes = []
-    for offset_std in (2.0 * config.max_offset_std, 0.1 * config.max_offset_std):
+    cases = [
+        (2.0 * config.max_offset_std, 0.3),
+        (0.1 * config.max_offset_std, 0.3),
+        (2.0 * config.max_offset_std, 3.0),
+    ]
+    for offset_std, peak_deg in cases:
         strategy = BeliefSearch(config)
         strategy.start(_context())
         push = strategy._push
         assert push is not None and push.angle == config.first_angle
         push.tilted, push.position_reference = True, np.array([0.6, 0.0, 0.2])
+        push.peak = math.radians(peak_deg)
         line = TiltLine(0.0, a, 0.01, offset_std, 0.005, 10)
         monkeypatch.setattr(strategy, "_fit", lambda _push, line=line: line)
         strategy._end_push(push, 1.0, np.array([R_PEG, 0.0, 0.0]))
         observation = strategy.belief.observations[-1]  # type: ignore[union-attr]
         assert isinstance(observation, PushObservation)
         outcomes.append(observation.tilted)
-    assert outcomes == [False, True]
+    assert outcomes == [False, True, True]
 
 
 def test_the_peg_goes_back_to_the_start_when_pushes_from_there_are_likelier_to_tilt():

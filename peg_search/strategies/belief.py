@@ -106,10 +106,11 @@ class BeliefConfig:
             within this of the pushed radius is a pivot about the point, not a chord (o_s); any
             line within half the margin is [rad].
         max_offset_std: Round pegs: a tilt whose line's offset deviation is still above this when the push
-            ends counts as none (o_s): the face turned by a fraction of a degree about no line
-            (settling on a plate that is not level, the joints' friction giving way), where a tilt
-            into the hole grows over the hold and its line is fitted to within tenths of a
-            millimetre [m].
+            ends, and that never reached ``grown_tilt``, counts as none (o_s): the face turned by a
+            fraction of a degree about no line (settling on a plate that is not level, the joints'
+            friction giving way), where a tilt into the hole grows over the hold [m].
+        grown_tilt: See ``max_offset_std``: a tilt that grew to this is into the hole, however
+            noisy its line (under joint-position noise a line is fitted to a millimetre only) [rad].
         reposition_gain: Round pegs: the peg goes back to the search start, before it pushes, when
             the likeliest push from there is likelier to tilt than the likeliest from where it is
             by at least this (a Move that missed can leave the peg where no push reaches what b
@@ -175,6 +176,7 @@ class BeliefConfig:
     max_probes: int = bounded(12, low=1, integer=True)
     pivot_angle: float = bounded(math.radians(15.0), unit="rad", low=0.0, high=math.pi)
     max_offset_std: float = bounded(0.001, unit="m", low=0.0, low_open=True)
+    grown_tilt: float = bounded(math.radians(1.5), unit="rad", low=0.0)
     reposition_gain: float = bounded(0.2, low=0.0, high=1.0)
     keep_belief: bool = True
     flush_seat: bool = True
@@ -647,7 +649,8 @@ class BeliefSearch(SearchStrategy):
             pivot = inside <= 0.5 * c.tilt_margin
             if not self._polygon:  # measured on the round peg (docs/belief.md); polygons keep the above
                 square = abs(math.remainder(line.normal_angle - push.angle, 2.0 * math.pi)) <= c.pivot_angle
-                pivot = pivot or (square and inside <= c.tilt_margin) or line.offset_std > c.max_offset_std
+                unfounded = line.offset_std > c.max_offset_std and push.peak < c.grown_tilt
+                pivot = pivot or (square and inside <= c.tilt_margin) or unfounded
             if pivot:
                 # A line through (or beyond) the pushed rim point is no chord: the peg pivoted
                 # about the point it was pushed at (the face settling, not a tilt into the hole),
