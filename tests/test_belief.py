@@ -305,13 +305,14 @@ def test_a_search_never_started_has_no_estimate():
     assert "Error" not in result.reason, result.reason
 
 
-def test_a_rotation_about_no_line_counts_as_no_tilt(monkeypatch):
+def test_a_rotation_about_no_line_is_weighed_as_either(monkeypatch):
     """A push whose tilt never defines a line (offset deviation above ``max_offset_std`` at its end)
-    and never grew to ``grown_tilt`` is o_s; the same push with a line fitted to a tenth of a
-    millimetre, or one that grew to degrees (a noisy fit of a real tilt), stays o_t."""
+    and never grew to ``grown_tilt`` is weighed as o_s and o_t (``unfounded_weight``); the same
+    push with a line fitted to a tenth of a millimetre, or one that grew to degrees (a noisy fit of
+    a real tilt), is o_t alone."""
     config = BeliefConfig()
     a = float(chord_offset(np.array(0.010), R_PEG, R_HOLE))
-    outcomes = []
+    weights = []
     cases = [
         (2.0 * config.max_offset_std, 0.3),
         (0.1 * config.max_offset_std, 0.3),
@@ -328,9 +329,25 @@ def test_a_rotation_about_no_line_counts_as_no_tilt(monkeypatch):
         monkeypatch.setattr(strategy, "_fit", lambda _push, line=line: line)
         strategy._end_push(push, 1.0, np.array([R_PEG, 0.0, 0.0]))
         observation = strategy.belief.observations[-1]  # type: ignore[union-attr]
-        assert isinstance(observation, PushObservation)
-        outcomes.append(observation.tilted)
-    assert outcomes == [False, True, True]
+        assert isinstance(observation, PushObservation) and observation.tilted
+        weights.append(observation.flat_weight)
+    assert weights == [config.unfounded_weight, 0.0, 0.0]
+
+
+def test_a_push_weighed_as_either_spares_the_supported_hypotheses():
+    """With w = 0.5: a hole whose chord is the line keeps about half of o_t's likelihood, a hole
+    away from the pushed rim (the point supported) half of o_s's, and a hole under the rim whose
+    chord lies elsewhere is ruled down as by o_t."""
+    a = float(chord_offset(np.array(0.010), R_PEG, R_HOLE))
+    line = TiltLine(0.0, a, 0.01, 2e-3, 0.005, 10)
+    sharp = _push([0.0, 0.0], 0.0, line)
+    both = dataclasses.replace(sharp, flat_weight=0.5)
+    flat = dataclasses.replace(sharp, line=None)
+    holes = np.array([[0.010, 0.0], [-0.010, 0.0], [0.007, 0.007]])  # on the line, behind, elsewhere
+    tilt_ll, both_ll, flat_ll = (o.log_likelihood(holes) for o in (sharp, both, flat))
+    np.testing.assert_allclose(np.exp(both_ll), 0.5 * np.exp(tilt_ll) + 0.5 * np.exp(flat_ll), rtol=1e-12)
+    assert both_ll[1] == pytest.approx(math.log(0.5) + flat_ll[1], abs=1e-3)  # behind: supported
+    assert both_ll[0] > both_ll[2] + 2.0  # the line's hole is favoured over one it contradicts
 
 
 def test_the_peg_goes_back_to_the_start_when_pushes_from_there_are_likelier_to_tilt():
@@ -365,8 +382,8 @@ def test_the_peg_goes_back_to_the_start_when_pushes_from_there_are_likelier_to_t
 
 def test_belief_search_under_the_realistic_preset_on_the_downhill_side():
     """``--preset realistic`` with the hole uphill of the peg (theta 180 deg): the first push, on the
-    downhill side, turns the face by a fraction of a degree about no line. Before the two rules
-    above it read as a tilt, the Moves went 2 cm the wrong way, and 12 pushes from there found
+    downhill side, turns the face by a fraction of a degree about no line. Before the rules above
+    (and going back to the start) it read as a tilt, the Moves went 2 cm the wrong way, and 12 pushes from there found
     nothing; now it inserts."""
     from peg_search.experiment.conditions import preset
 

@@ -106,11 +106,13 @@ class BeliefConfig:
             within this of the pushed radius is a pivot about the point, not a chord (o_s); any
             line within half the margin is [rad].
         max_offset_std: Round pegs: a tilt whose line's offset deviation is still above this when the push
-            ends, and that never reached ``grown_tilt``, counts as none (o_s): the face turned by a
-            fraction of a degree about no line (settling on a plate that is not level, the joints'
-            friction giving way), where a tilt into the hole grows over the hold [m].
+            ends, and that never reached ``grown_tilt``, may be none: the face turned by a fraction
+            of a degree about no line (settling on a plate that is not level, the joints' friction
+            giving way), or a small tilt into the hole. It is weighed as o_s with
+            ``unfounded_weight`` and as o_t with the rest [m].
         grown_tilt: See ``max_offset_std``: a tilt that grew to this is into the hole, however
             noisy its line (under joint-position noise a line is fitted to a millimetre only) [rad].
+        unfounded_weight: See ``max_offset_std`` [-].
         reposition_gain: Round pegs: the peg goes back to the search start, before it pushes, when
             the likeliest push from there is likelier to tilt than the likeliest from where it is
             by at least this (a Move that missed can leave the peg where no push reaches what b
@@ -177,6 +179,7 @@ class BeliefConfig:
     pivot_angle: float = bounded(math.radians(15.0), unit="rad", low=0.0, high=math.pi)
     max_offset_std: float = bounded(0.001, unit="m", low=0.0, low_open=True)
     grown_tilt: float = bounded(math.radians(1.5), unit="rad", low=0.0)
+    unfounded_weight: float = bounded(0.5, low=0.0, high=1.0, high_open=True)
     reposition_gain: float = bounded(0.2, low=0.0, high=1.0)
     keep_belief: bool = True
     flush_seat: bool = True
@@ -643,19 +646,23 @@ class BeliefSearch(SearchStrategy):
         self._push = None
         centre = push.position_reference[:2].copy()
         line = self._fit(push) if push.tilted else None
+        flat_weight = 0.0
         if line is not None:
             normal = np.array([math.cos(line.normal_angle), math.sin(line.normal_angle)])
             inside = float(rim_in_world[:2] @ normal) - line.offset  # how far inside the rim point
             pivot = inside <= 0.5 * c.tilt_margin
             if not self._polygon:  # measured on the round peg (docs/belief.md); polygons keep the above
                 square = abs(math.remainder(line.normal_angle - push.angle, 2.0 * math.pi)) <= c.pivot_angle
-                unfounded = line.offset_std > c.max_offset_std and push.peak < c.grown_tilt
-                pivot = pivot or (square and inside <= c.tilt_margin) or unfounded
+                pivot = pivot or (square and inside <= c.tilt_margin)
+                # A small rotation about a poorly fitted line may be the face settling, or the
+                # joints' friction giving way, as well as a small tilt into the hole: both.
+                if line.offset_std > c.max_offset_std and push.peak < c.grown_tilt:
+                    flat_weight = c.unfounded_weight
             if pivot:
                 # A line through (or beyond) the pushed rim point is no chord: the peg pivoted
                 # about the point it was pushed at (the face settling, not a tilt into the hole),
-                # and so is one square to the pushed radius within the margin s_0 of the point;
-                # nor is a rotation about no line. The point is supported: o_s.
+                # and so is one square to the pushed radius within the margin s_0 of the point.
+                # The point is supported: o_s.
                 line = None
         terms = (
             c.tilt_margin,
@@ -672,7 +679,9 @@ class BeliefSearch(SearchStrategy):
             point = push.point_in_world[:2].copy()
             observation = PolygonPushObservation(centre, point, line, peg, hole, *terms, c.yaw_std)
         else:
-            observation = PushObservation(centre, push.angle, line, ctx.peg_radius, ctx.hole_radius, *terms)
+            observation = PushObservation(
+                centre, push.angle, line, ctx.peg_radius, ctx.hole_radius, *terms, flat_weight
+            )
         self._observe(observation, time)
 
     def _gains_in_release(self, progress: float) -> ImpedanceGains:

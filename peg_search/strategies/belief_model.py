@@ -277,7 +277,12 @@ class PushObservation:
 
     with the measured normal angle alpha and offset a_m, a model bias beta, and standard
     deviations :math:`\\sigma^2 = \\sigma_{fit}^2 + \\sigma_{floor}^2` (the paper's deterministic
-    o_t, Sec. IV-B, eq. (6), made a likelihood).
+    o_t, Sec. IV-B, eq. (6), made a likelihood). A tilt that may be no tilt into the hole (a small
+    rotation about a poorly fitted line) is weighed as either, with the weight :math:`w` of o_s:
+
+    .. math::
+
+        p(o \\mid v) = w\\, p(o_s \\mid v) + (1 - w)\\, p(o_t \\mid v).
 
     Attributes:
         peg_centre_xy_in_world: c, the peg centre at the reference pose, in {W} [m], shape (2,).
@@ -292,6 +297,7 @@ class PushObservation:
         offset_floor: The floor added to the fit's offset standard deviation [m].
         offset_bias: beta, the measured chord's offset minus the model's [m].
         outlier: epsilon, the floor of the line's Gaussian factor, for a fit gone wrong [-].
+        flat_weight: w: the weight of o_s in an o_t that may be none (0: a tilt) [-].
     """
 
     peg_centre_xy_in_world: np.ndarray
@@ -306,6 +312,7 @@ class PushObservation:
     offset_floor: float
     offset_bias: float = 0.0
     outlier: float = 0.0
+    flat_weight: float = 0.0
 
     @property
     def tilted(self) -> bool:
@@ -332,7 +339,7 @@ class PushObservation:
         line = self.line
         sigma_angle = np.sqrt(line.angle_std**2 + self.angle_floor**2 + (blur / np.maximum(d, 1e-4)) ** 2)
         sigma_offset = math.sqrt(line.offset_std**2 + self.offset_floor**2 + (0.5 * blur) ** 2)
-        return tilt_log_likelihood(
+        tilted = tilt_log_likelihood(
             p_tilt,
             np.arctan2(v[:, 1], v[:, 0]),
             chord_offset(d, self.peg_radius, self.hole_radius),
@@ -341,6 +348,11 @@ class PushObservation:
             self.offset_bias,
             self.outlier,
         )
+        if self.flat_weight <= 0.0:
+            return tilted
+        w = self.flat_weight
+        flat = np.log(np.maximum(1.0 - p_tilt, 1e-300))
+        return np.logaddexp(math.log(w) + flat, math.log1p(-w) + tilted)
 
 
 @dataclass(frozen=True)
