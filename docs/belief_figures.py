@@ -182,16 +182,20 @@ CASES = [(10, 60), (15, 170), (6.67, -137), (12, 120)]
 
 
 def _strategy_ms(config: TrialConfig) -> np.ndarray:
-    """The strategy's own time (start and step) at each 50 Hz tick of one trial [ms]."""
+    """The strategy's own time (start and step) at each 50 Hz tick of one trial [ms].
+
+    CPU time of this thread (``time.thread_time``), so that other jobs sharing the machine do not
+    count.
+    """
     runner = TrialRunner(config)
     strategy = runner.strategy
     seconds: list[float] = []
 
     def timed(f: Callable[..., Any]) -> Callable[..., Any]:
         def g(*args: Any) -> Any:
-            t0 = time.perf_counter()
+            t0 = time.thread_time()
             out = f(*args)
-            seconds.append(time.perf_counter() - t0)
+            seconds.append(time.thread_time() - t0)
             return out
 
         return g
@@ -209,11 +213,21 @@ def _print_cost(label: str, ms: np.ndarray) -> None:
 
 
 def cost() -> None:
-    """The strategy's own time per 50 Hz tick (start and step), belief and tilt, over 4 trials."""
+    """The strategy's own time per 50 Hz tick (start and step), belief and tilt.
+
+    Over 4 trials, and belief on 2 more under ``--preset realistic`` (where it goes back to the start).
+    """
+    from peg_search.experiment.conditions import preset
+
     for method in ("belief", "tilt"):
         for dr, theta in CASES:
             ms = _strategy_ms(TrialConfig(method=method, dr=dr * 1e-3, theta=math.radians(theta)))
             _print_cost(f"{method} dr={dr} theta={theta}", ms)
+    realistic = preset("realistic")
+    for dr, theta in ((6.67, 180.0), (15.0, 155.6)):
+        config = TrialConfig(method="belief", dr=dr * 1e-3, theta=math.radians(theta),
+                             conditions=realistic.conditions, noise=realistic.noise)  # fmt: skip
+        _print_cost(f"belief, realistic, dr={dr} theta={theta}", _strategy_ms(config))
 
 
 def shape_cost() -> None:
