@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from peg_search.experiment.bench import run_benchmark
+from peg_search.experiment.conditions import preset
 from peg_search.experiment.trial import TrialConfig, TrialRunner
 from peg_search.sim.config import SceneConfig
 from peg_search.strategies import BeliefConfig, BeliefSearch
@@ -217,8 +218,6 @@ def cost() -> None:
 
     Over 4 trials, and belief on 2 more under ``--preset realistic`` (where it goes back to the start).
     """
-    from peg_search.experiment.conditions import preset
-
     for method in ("belief", "tilt"):
         for dr, theta in CASES:
             ms = _strategy_ms(TrialConfig(method=method, dr=dr * 1e-3, theta=math.radians(theta)))
@@ -306,8 +305,6 @@ def tilts() -> None:
 
     For each: how far the face turned, how much of that the fit saw, the line's offset deviation.
     """
-    from peg_search.experiment.conditions import preset
-
     for name in ("ideal", "realistic"):
         world = preset(name)
         records: list[tuple[float, float, float]] = []

@@ -656,7 +656,7 @@ class BeliefSearch(SearchStrategy):
                 pivot = pivot or (square and inside <= c.tilt_margin)
                 # A small rotation about a poorly fitted line may be the face settling, or the
                 # joints' friction giving way, as well as a small tilt into the hole: both.
-                if line.offset_std > c.max_offset_std and push.peak < c.grown_tilt:
+                if not pivot and line.offset_std > c.max_offset_std and push.peak < c.grown_tilt:
                     flat_weight = c.unfounded_weight
             if pivot:
                 # A line through (or beyond) the pushed rim point is no chord: the peg pivoted

@@ -333,8 +333,9 @@ class PushObservation:
         p_tilt = tilt_probability(
             v, self.angle, self.peg_radius, self.hole_radius, self.margin, self.width + blur, self.lapse
         )
+        flat = np.log(np.maximum(1.0 - p_tilt, 1e-300))
         if self.line is None:
-            return np.log(np.maximum(1.0 - p_tilt, 1e-300))
+            return flat
         d = np.hypot(v[:, 0], v[:, 1])
         line = self.line
         sigma_angle = np.sqrt(line.angle_std**2 + self.angle_floor**2 + (blur / np.maximum(d, 1e-4)) ** 2)
@@ -351,7 +352,6 @@ class PushObservation:
         if self.flat_weight <= 0.0:
             return tilted
         w = self.flat_weight
-        flat = np.log(np.maximum(1.0 - p_tilt, 1e-300))
         return np.logaddexp(math.log(w) + flat, math.log1p(-w) + tilted)
 
 
