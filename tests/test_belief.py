@@ -414,3 +414,31 @@ def test_a_line_square_to_the_pushed_radius_near_the_rim_is_a_pivot(
     strategy._end_push(push, 1.0, np.array([R_PEG, 0.0, 0.0]))
     observation = strategy.belief.observations[-1]  # type: ignore[union-attr]
     assert isinstance(observation, PushObservation) and observation.tilted is tilted
+
+
+def test_a_tilt_held_for_its_fit_is_pushed_harder():
+    """Past the hold (the extra hold of a tilted push) the rim force ramps from 60 N to boost_force."""
+    c = BeliefConfig()
+    end = c.ramp_time + c.hold_time
+    assert c.rim_force(0.5 * c.ramp_time, True) == pytest.approx(0.5 * c.force)
+    assert c.rim_force(end, True) == pytest.approx(c.force)
+    assert c.rim_force(end + 0.5 * c.ramp_time, True) == pytest.approx(0.5 * (c.force + c.boost_force))
+    assert c.rim_force(end + c.extra_hold_time, True) == pytest.approx(c.boost_force)
+    assert c.rim_force(end + c.extra_hold_time, False) == pytest.approx(c.force)  # polygons
+
+
+def test_belief_search_under_the_realistic_preset_at_the_far_edge():
+    """dr 15 mm, the hole uphill: the push towards the hole tilted the face by 0.5 deg only (the
+    joints' friction and the model error against 60 N at 2.5 mm past the chord), its line fitted
+    3.7 mm out, past the rim, so it read as a pivot; twelve pushes found nothing. With the 100 N of
+    the extra hold the tilts grow to 1.3-1.6 deg, the second one's line is kept, and the Move
+    inserts (docs/belief.md)."""
+    from peg_search.experiment.conditions import preset
+
+    realistic = preset("realistic")
+    config = TrialConfig(method="belief", dr=0.015, theta=math.radians(-143.389830508475),
+                         conditions=realistic.conditions, noise=realistic.noise)  # fmt: skip
+    result = run_trial(config)
+    _assert_searched(result, result.reason)
+    unboosted = dataclasses.replace(config, strategy=BeliefConfig(boost_force=BeliefConfig().force))
+    assert not run_trial(unboosted).metrics.success

@@ -17,7 +17,7 @@ from peg_search.cli import main
 from peg_search.cli.flags import study_axes, study_config, sweep_config, trial_config
 from peg_search.control.dynamics import ControllerModel, Dynamics, perturbed_model
 from peg_search.control.fsm import PRESS_GAINS
-from peg_search.control.impedance import PEG_DOWN_RPY, Command
+from peg_search.control.impedance import PEG_DOWN_RPY, Command, ImpedanceGains, latency_damping_caps
 from peg_search.control.sensing import SensingConditions, SensorNoise
 from peg_search.experiment.conditions import PRESETS, Conditions
 from peg_search.experiment.rig import Rig
@@ -133,6 +133,55 @@ def test_a_step_in_a_reading_arrives_exactly_n_ms_late():
     np.testing.assert_array_equal(obs_late[:3], np.full(3, obs_now[0]))
     np.testing.assert_array_equal(law_late, obs_late)  # the law sees the same delayed readings
     np.testing.assert_array_equal(law_now, obs_now)
+
+
+def _held_in_free_air(delay: float, tuned: bool) -> np.ndarray:
+    """{P}'s true x [m] each 1 ms, over 0.5 s after 0.3 s, held still above the hole by the free gains."""
+    model = ControllerModel(latency_tuned=tuned)
+    rig = Rig.build(conditions=Conditions(sensing=SensingConditions(delay=delay), model=model))
+    rig.start_above(rig.sim.hole_position())
+    position, _ = rig.sim.peg_pose(fresh=True)
+    rig.controller.set_command(Command(position, PEG_DOWN_RPY))
+    rig.sim.advance(rig.controller.write_torque, 300)
+    xs = []
+    for _ in range(500):
+        rig.sim.advance(rig.controller.write_torque, 1)
+        xs.append(rig.sim.peg_pose(fresh=True)[0][0])
+    return np.array(xs)
+
+
+def test_under_a_delay_the_untuned_law_rings_where_the_damper_bound_says_and_the_tuned_one_holds():
+    """1 ms late: the wrist's damping rings at pi / (2 T), T = 1.5 ms (167 Hz); the caps stop it."""
+    untuned = _held_in_free_air(0.001, tuned=False)
+    tuned = _held_in_free_air(0.001, tuned=True)
+    ideal = _held_in_free_air(0.0, tuned=False)
+    spectrum = np.abs(np.fft.rfft(untuned - untuned.mean()))
+    ring = np.fft.rfftfreq(untuned.size, 1e-3)[1 + int(np.argmax(spectrum[1:]))]
+    assert ring == pytest.approx(1.0 / (4.0 * 0.0015), rel=0.1)
+    assert np.ptp(untuned) > 2e-4  # 0.7 mm peak to peak
+    assert np.ptp(tuned) < 2e-5 and np.ptp(ideal) < 2e-5  # still
+    caps = latency_damping_caps(
+        Dynamics(load_scene().pin_model), np.array(robot_named(DEFAULT_ROBOT).q_home), 0.001
+    )
+    default = ImpedanceGains()
+    assert (caps[0] > default.damping_translation).all()  # translation is not touched
+    assert (caps[1][:2] < default.damping_rotation_in_tool[:2]).all()  # the wrist's 30 N m s/rad is
+
+
+def test_latency_tuning_enters_the_hash_only_with_a_delay():
+    friction = Conditions(world=WorldConditions(joint_friction=0.3))
+    untuned = dataclasses.replace(friction, model=ControllerModel(latency_tuned=False))
+    assert "latency_tuned" not in friction.to_dict()["model"]
+    assert SweepConfig(workers=1, conditions=friction).experiment_hash() == (
+        SweepConfig(workers=1, conditions=untuned).experiment_hash()
+    )
+    late = dataclasses.replace(friction, sensing=SensingConditions(delay=0.001))
+    late_untuned = dataclasses.replace(late, model=ControllerModel(latency_tuned=False))
+    assert late.to_dict()["model"]["latency_tuned"] is True
+    assert Conditions.from_dict(late_untuned.to_dict()) == late_untuned
+    assert SweepConfig(workers=1, conditions=late).experiment_hash() != (
+        SweepConfig(workers=1, conditions=late_untuned).experiment_hash()
+    )
 
 
 def test_the_bias_adds_exactly_and_leaves_the_noise_draws_alone():

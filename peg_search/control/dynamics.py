@@ -81,9 +81,13 @@ class ControllerModel:
         mass_error: Relative error of the peg's mass and of every link's mass [-] (0.05: 5 %); each
             body's inertia is scaled by 1 + s mass_error with a sign s = +-1 of its own, drawn
             from the trial's seed.
+        latency_tuned: Whether the controller knows the readings' delay and caps its damping
+            gains for it (:func:`~peg_search.control.impedance.latency_damping_caps`); without a
+            delay it does nothing. False: the gains as set, which ring under 1 ms of delay.
     """
 
     mass_error: float = bounded(0.0, low=0.0, high=0.5)
+    latency_tuned: bool = True
 
     def __post_init__(self) -> None:
         validate(self)

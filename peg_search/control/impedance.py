@@ -19,11 +19,13 @@ from peg_search.frames import PEG_DOWN_ROTATION
 from peg_search.validation import bounded, validate
 
 __all__ = [
+    "LATENCY_DAMPING_MARGIN",
     "PEG_DOWN_RPY",
     "Command",
     "ImpedanceController",
     "ImpedanceGains",
     "euler_rate_matrix",
+    "latency_damping_caps",
     "rpy_of",
     "wrap_angle",
 ]
@@ -170,9 +172,55 @@ def euler_rate_matrix(rpy: np.ndarray) -> np.ndarray:
     return np.array([[cy * cp, -sy, 0.0], [sy * cp, cy, 0.0], [-sp, 0.0, 1.0]])
 
 
+#: The law's step: it runs at 1 kHz [s].
+_STEP = 1e-3
+
 #: Roll-pitch-yaw of the peg pointing straight down [rad].
 PEG_DOWN_RPY = rpy_of(PEG_DOWN_ROTATION)
 PEG_DOWN_RPY.setflags(write=False)
+
+
+#: Fraction of the delayed damper's stability bound pi/2 that :func:`latency_damping_caps` allows
+#: (0.5: a gain margin of about 3) [-].
+LATENCY_DAMPING_MARGIN = 0.5
+
+
+def latency_damping_caps(dynamics: Dynamics, q: np.ndarray, latency: float) -> tuple[np.ndarray, np.ndarray]:
+    r"""The largest damping along each axis of the law that a loop ``latency`` old keeps stable.
+
+    A damper alone on an inertia m, acting on a reading T old, :math:`m \ddot x = -K_d \dot x(t - T)`,
+    rings and then grows once :math:`K_d T / m \geq \pi/2`, at the frequency
+    :math:`\pi / (2T)`. Each axis i of the law (translation along {W}'s axes, rotation about
+    {P}'s) is capped at a fraction :data:`LATENCY_DAMPING_MARGIN` of that bound, with m_i the
+    inertia that axis moves while every other is free, and T the latency plus half a 1 ms step
+    (the torque is held over the step):
+
+    .. math::
+
+        K_{d,i} \leq \beta \, \frac{m_i}{T}, \qquad
+        m_i = \frac{1}{\left(J M^{-1}(q) J^T\right)_{ii}}, \qquad
+        T = \text{latency} + \Delta t / 2
+
+    with J the Jacobian of {P} (rotation rows about {P}'s axes) and M the controller's mass
+    matrix at q. The iiwa's light wrist (m about 0.03 kg m^2 about the tool's x and y) is where
+    the default 30 N m s/rad rang: at 167 Hz, 0.7 mm peak to peak at {P}, under 1 ms
+    (``docs/conditions.md``, sensor delay).
+
+    Args:
+        dynamics: The controller's model.
+        q: The posture [rad].
+        latency: Age of the readings [s], > 0.
+
+    Returns:
+        (translation caps along {W}'s axes [N s/m], rotation caps about {P}'s axes [N m s/rad]).
+    """
+    jacobian = dynamics.peg_jacobian(q)
+    _, rotation = dynamics.peg_pose(q)
+    jacobian[3:] = rotation.T @ jacobian[3:]
+    mobility = np.diag(jacobian @ np.linalg.solve(dynamics.mass_matrix(q), jacobian.T))
+    period = latency + 0.5 * _STEP
+    caps = LATENCY_DAMPING_MARGIN * (1.0 / mobility) / period
+    return caps[:3], caps[3:]
 
 
 class ImpedanceController:
@@ -194,15 +242,23 @@ class ImpedanceController:
     ``max_position_error`` (a saturated spring, as in common iiwa and Franka impedance
     controllers), so a large step of x_d does not slam the arm; errors in contact are far smaller. :math:`J_P^\\dagger = J_P^T (J_P J_P^T)^{-1}`.
 
+    With a known loop latency (``latency`` > 0) every damping gain is capped by
+    :func:`latency_damping_caps` at the posture q_0, so that the delayed loop does not ring.
+
     Args:
         dynamics: Pinocchio terms of the arm.
         torque_limit: Symmetric joint torque limits [N m], shape (7,).
         q_null: Default posture q_0 [rad], shape (7,).
+        latency: Age of the readings the law acts on, which the controller knows [s]; 0: none.
     """
 
-    def __init__(self, dynamics: Dynamics, torque_limit: np.ndarray, q_null: np.ndarray) -> None:
+    def __init__(
+        self, dynamics: Dynamics, torque_limit: np.ndarray, q_null: np.ndarray, latency: float = 0.0
+    ) -> None:
         self.dynamics = dynamics
         self.torque_limit = np.asarray(torque_limit, dtype=float).copy()
+        self.latency = float(latency)
+        self._caps: tuple[np.ndarray, np.ndarray] | None = None
         self.q_null = np.asarray(q_null, dtype=float).copy()
         self._command: Command | None = None
         self._params = np.zeros(N_PARAMS)
@@ -211,6 +267,19 @@ class ImpedanceController:
         self._peg_terms = dynamics.peg_terms
         self._work = np.empty(N_WORK)
 
+    @property
+    def q_null(self) -> np.ndarray:
+        """The default posture q_0 [rad]; setting it renews the latency's damping caps."""
+        return self._q_null
+
+    @q_null.setter
+    def q_null(self, q: np.ndarray) -> None:
+        self._q_null = q
+        if self.latency > 0.0:
+            self._caps = latency_damping_caps(self.dynamics, q, self.latency)
+            self._gains = None  # packed again with the new caps
+            self._command = None
+
     def set_command(self, command: Command) -> None:
         """Hold ``command`` from now on; its values are packed for the kernel once, here (50 Hz)."""
         if command is self._command:
@@ -218,10 +287,12 @@ class ImpedanceController:
         g = command.gains
         if g is not self._gains:
             self._gains = g
+            d_t, d_r = g.damping_translation, g.damping_rotation_in_tool
+            if self._caps is not None:
+                d_t, d_r = np.minimum(d_t, self._caps[0]), np.minimum(d_r, self._caps[1])
             self._gains_block = pack_gains(
-                g.stiffness_translation, g.damping_translation, g.stiffness_rotation,
-                g.damping_rotation_in_tool, g.max_position_error, g.null_stiffness, g.null_damping,
-                self.torque_limit, *self.dynamics.peg_placement_on_joint,
+                g.stiffness_translation, d_t, g.stiffness_rotation, d_r, g.max_position_error,
+                g.null_stiffness, g.null_damping, self.torque_limit, *self.dynamics.peg_placement_on_joint,
             )  # fmt: skip
         self._command = command
         self._params = pack_params(

@@ -54,7 +54,8 @@ class Rig:
 
         Under ``conditions`` the world is built with its departures, and the controller gets one
         model, ``conditions.model``'s erroneous one (signs from ``seed``), for its law and for the
-        momentum observer when tau_ext comes from one.
+        momentum observer when tau_ext comes from one; its law knows the readings' delay unless
+        ``conditions.model.latency_tuned`` is False.
         """
         conditions = conditions or Conditions()
         scene = load_scene(config, world=conditions.world)
@@ -69,7 +70,8 @@ class Rig:
         sim = Simulator(scene, noise=noise, seed=seed, sensing=sensing, observer=observer)
         q_home = np.array(scene.robot.q_home)
         sim.reset(q_home)
-        return cls(scene, dynamics, sim, ImpedanceController(dynamics, sim.torque_limit, q_home))
+        latency = sensing.delay if conditions.model.latency_tuned else 0.0
+        return cls(scene, dynamics, sim, ImpedanceController(dynamics, sim.torque_limit, q_home, latency))
 
     def start_above(
         self, position_in_world: np.ndarray, height: float = START_HEIGHT, seed: int | None = None

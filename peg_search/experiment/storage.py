@@ -320,8 +320,8 @@ class ResultsStore:
         """Record the sweep's parameters, or refuse if the folder holds a sweep of other ones."""
         row = self._db.execute("SELECT value FROM meta WHERE key = 'params_hash'").fetchone()
         if row is not None and row[0] != params_hash:
-            stored = self.params()
-            changed = sorted(k for k in set(stored) | set(params) if stored.get(k) != params.get(k))
+            stored, asked = self.params(), json.loads(json.dumps(params))  # tuples as the lists stored
+            changed = sorted(k for k in set(stored) | set(asked) if stored.get(k) != asked.get(k))
             raise StoreError(
                 f"{self.directory} holds a sweep with other parameters (differing: {', '.join(changed)}); "
                 "use another --out, or the same parameters to resume"

@@ -272,6 +272,8 @@ def without_later_defaults(parameters: dict[str, Any]) -> dict[str, Any]:
     """``parameters`` (a trial's or a sweep's, as JSON values) without :data:`LATER_DEFAULTS` at default.
 
     Reads ``parameters["scene"]`` and ``parameters["conditions"]["world"]`` where present, in place.
+    The controller's ``latency_tuned`` is left out where the readings have no delay, which gives
+    it nothing to do (with a delay it changes what a trial does, so it stays in).
     """
     scene = parameters.get("scene")
     conditions = parameters.get("conditions")
@@ -281,4 +283,6 @@ def without_later_defaults(parameters: dict[str, Any]) -> dict[str, Any]:
             for name, default in LATER_DEFAULTS[part].items():
                 if name in fields and fields[name] == default:
                     del fields[name]
+    if isinstance(conditions, dict) and conditions.get("sensing", {}).get("delay") == 0.0:
+        conditions.get("model", {}).pop("latency_tuned", None)
     return parameters

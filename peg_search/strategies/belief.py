@@ -121,6 +121,10 @@ class BeliefConfig:
         seat_max_time: Longest seat: it goes on past ``seat_time`` while the face turns by more than
             ``seat_still`` within 0.2 s (``flush_seat`` only) [s].
         seat_still: See ``seat_max_time`` [rad].
+        boost_force: Round pegs: the rim force a push ramps on to, over ``ramp_time``, once its hold
+            has ended with a tilt whose line is not yet fitted (the extra hold) and that has not
+            grown to ``grown_tilt``: a tilt that the joints' friction holds to half a degree grows
+            until its line can be fitted. ``force`` turns it off [N].
         seat_force: Downward force at the centre during a flush seat (at least the press force) [N].
         seat_damping: K_d about the tool x and y axes during a flush seat [N m s/rad].
         tare: Whether every command takes the free-air wrench of the approach off its feed-forward
@@ -184,6 +188,7 @@ class BeliefConfig:
     keep_belief: bool = True
     flush_seat: bool = True
     tare: bool = True
+    boost_force: float = bounded(100.0, unit="N", low=0.0, low_open=True)
     seat_force: float = bounded(15.0, unit="N", low=0.0)
     seat_max_time: float = bounded(1.2, unit="s", low=0.0)
     seat_still: float = bounded(math.radians(0.02), unit="rad", low=0.0)
@@ -201,11 +206,19 @@ class BeliefConfig:
         """Duration of a push without a tilt, seat to release [s]."""
         return self.seat_time + self.ramp_time + self.hold_time + self.flat_release_time
 
-    def rim_force(self, t: float) -> float:
-        """The rim force of a push ``t`` [s] after its seat ended, up to the end of the hold [N]."""
+    def rim_force(self, t: float, boosted: bool = False) -> float:
+        """The rim force of a push ``t`` [s] after its seat ended, up to its release [N].
+
+        ``boosted``: past the hold, the force ramps on to ``boost_force`` over ``ramp_time`` (a tilt
+        still held for its fit, round pegs).
+        """
         if t < 0.0:
             return 0.0
-        return self.force * min(t / self.ramp_time, 1.0)
+        force = self.force * min(t / self.ramp_time, 1.0)
+        extra = t - self.ramp_time - self.hold_time
+        if boosted and extra > 0.0:
+            force += (self.boost_force - self.force) * min(extra / self.ramp_time, 1.0)
+        return force
 
 
 @dataclass
@@ -230,6 +243,7 @@ class _Push:
     t_release: float | None = None
     tilted: bool = False
     line: TiltLine | None = None
+    boosted: bool | None = None  # whether the extra hold pushes at boost_force; None: not decided
 
 
 @dataclass
@@ -580,8 +594,18 @@ class BeliefSearch(SearchStrategy):
             self._end_push(push, time, rim_in_world)
             return self._act(time, kin)
         releasing = push.t_release is not None and push.t_release < t
-        peak = c.rim_force(push.t_release or 0.0)
-        rim_force = peak * (1.0 - release) if releasing else c.rim_force(t)
+        if (
+            push.boosted is None
+            and push.tilted
+            and push.t_release is None
+            and t >= c.ramp_time + c.hold_time
+            and not self._polygon
+        ):
+            # A tilt still small when the hold ends (round pegs, where it was measured): pushed harder.
+            push.boosted = push.peak < c.grown_tilt
+        boosted = bool(push.boosted)
+        peak = c.rim_force(push.t_release or 0.0, boosted)
+        rim_force = peak * (1.0 - release) if releasing else c.rim_force(t, boosted)
         hold = not releasing and t >= c.ramp_time
         # The centre press hands over to the rim force (and back in the release), so that it does not
         # hold the peg against tilting.
