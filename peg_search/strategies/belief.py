@@ -122,9 +122,9 @@ class BeliefConfig:
             ``seat_still`` within 0.2 s (``flush_seat`` only) [s].
         seat_still: See ``seat_max_time`` [rad].
         boost_force: Round pegs: the rim force a push ramps on to, over ``ramp_time``, once its hold
-            has ended with a tilt whose line is not yet fitted (the extra hold) and that has not
-            grown to ``grown_tilt``: a tilt that the joints' friction holds to half a degree grows
-            until its line can be fitted. ``force`` turns it off [N].
+            has ended with a tilt (the extra hold) that has not grown to ``grown_tilt`` and whose
+            line is fitted no better than ``fit_offset_target``: a tilt that the joints' friction
+            holds to half a degree grows until its line can be fitted. ``force`` turns it off [N].
         seat_force: Downward force at the centre during a flush seat (at least the press force) [N].
         seat_damping: K_d about the tool x and y axes during a flush seat [N m s/rad].
         tare: Whether every command takes the free-air wrench of the approach off its feed-forward
@@ -601,8 +601,10 @@ class BeliefSearch(SearchStrategy):
             and t >= c.ramp_time + c.hold_time
             and not self._polygon
         ):
-            # A tilt still small when the hold ends (round pegs, where it was measured): pushed harder.
-            push.boosted = push.peak < c.grown_tilt
+            # A tilt still small and poorly fitted when the hold ends (round pegs, where it was
+            # measured): pushed harder. A small one with a good line is the contact giving under
+            # the push, which more force would only deepen.
+            push.boosted = push.peak < c.grown_tilt and self._fit(push).offset_std > c.fit_offset_target
         boosted = bool(push.boosted)
         peak = c.rim_force(push.t_release or 0.0, boosted)
         rim_force = peak * (1.0 - release) if releasing else c.rim_force(t, boosted)
