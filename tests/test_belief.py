@@ -442,3 +442,24 @@ def test_belief_search_under_the_realistic_preset_at_the_far_edge():
     _assert_searched(result, result.reason)
     unboosted = dataclasses.replace(config, strategy=BeliefConfig(boost_force=BeliefConfig().force))
     assert not run_trial(unboosted).metrics.success
+
+
+def test_a_small_tilt_with_a_good_line_is_not_pushed_harder(monkeypatch):
+    """A soft contact (solref 0.005 s) gives under the push: a small tilt about a well-fitted line.
+    Pushed at 100 N it sank past the pivot rule's margin and emptied the belief at dr 15 mm; only
+    poorly fitted small tilts are boosted, and the trial inserts."""
+    seen: list[tuple[bool, float]] = []
+    end_push = BeliefSearch._end_push
+
+    def record(self, push, time, rim):
+        if push.tilted and push.boosted is not None:
+            seen.append((push.boosted, self._fit(push).offset_std))
+        end_push(self, push, time, rim)
+
+    monkeypatch.setattr(BeliefSearch, "_end_push", record)
+    soft = Conditions(world=WorldConditions(contact_timeconst=0.005))
+    result = run_trial(TrialConfig(method="belief", dr=0.015, theta=math.pi, conditions=soft))
+    _assert_searched(result, result.reason)
+    target = BeliefConfig().fit_offset_target
+    assert (False, pytest.approx(0.0, abs=target)) in seen  # the first push's give, held at 60 N
+    assert all(boosted == (offset_std > target) for boosted, offset_std in seen), seen
