@@ -228,6 +228,7 @@ class _Push:
     angle: float
     t_start: float
     point_in_world: np.ndarray | None = None
+    seat_start: float | None = None  # when a seat that went on began (t_start moves with it)
     positions_seat: list[np.ndarray] = field(default_factory=list)
     rotations_seat: list[np.ndarray] = field(default_factory=list)
     position_reference: np.ndarray = field(default_factory=lambda: np.zeros(3))
@@ -541,11 +542,13 @@ class BeliefSearch(SearchStrategy):
         push = self._push
         assert push is not None
         t = time - push.t_start - c.seat_time
-        if t >= 0.0 and not push.referenced and self._flush and time - push.t_start < c.seat_max_time:
+        seat_start = push.t_start if push.seat_start is None else push.seat_start
+        if t >= 0.0 and not push.referenced and self._flush and time - seat_start < c.seat_max_time:
             # The seat goes on while the face still turns (settling flush on a plate that is not
-            # level): the push starts from a face at rest.
+            # level), up to seat_max_time from its start: the push starts from a face at rest.
             recent = push.rotations_seat[-_STILL_TICKS:]
             if len(recent) < _STILL_TICKS or max(tilt_angle(r, recent[-1]) for r in recent) > c.seat_still:
+                push.seat_start = seat_start
                 push.t_start = time - c.seat_time - 1e-9
                 t = -1e-9
                 del push.positions_seat[:-_STILL_TICKS], push.rotations_seat[:-_STILL_TICKS]
