@@ -463,3 +463,26 @@ def test_a_small_tilt_with_a_good_line_is_not_pushed_harder(monkeypatch):
     target = BeliefConfig().fit_offset_target
     assert (False, pytest.approx(0.0, abs=target)) in seen  # the first push's give, held at 60 N
     assert all(boosted == (offset_std > target) for boosted, offset_std in seen), seen
+
+
+def test_a_seat_that_goes_on_ends_by_its_longest_time(monkeypatch):
+    """Under 2 ms of delay the compliant seat never comes to rest; it must still end after
+    seat_max_time (it used to restart its own clock, and a trial sat 146 s in one seat)."""
+    ended: list[float] = []
+    end_push = BeliefSearch._end_push
+
+    def record(self, push, time, rim):
+        ended.append(time)
+        end_push(self, push, time, rim)
+
+    monkeypatch.setattr(BeliefSearch, "_end_push", record)
+    late = Conditions(sensing=SensingConditions(delay=0.002))
+    runner = TrialRunner(
+        TrialConfig(method="belief", dr=0.015, theta=math.pi, conditions=late, time_limit=20.0)
+    )
+    while not runner.tick():
+        pass
+    c = BeliefConfig()
+    longest = c.seat_max_time + c.ramp_time + c.hold_time + c.extra_hold_time + c.release_time + c.settle_time
+    assert len(ended) >= 3
+    assert max(np.diff(ended)) <= longest + 0.05
