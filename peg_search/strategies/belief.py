@@ -118,8 +118,10 @@ class BeliefConfig:
             by at least this (a Move that missed can leave the peg where no push reaches what b
             still holds); 1 never goes back [-].
         keep_belief: Whether a re-approach after Reset (``--retries``) keeps b.
-        seat_max_time: Longest seat: it goes on past ``seat_time`` while the face turns by more than
-            ``seat_still`` within 0.2 s (``flush_seat`` only) [s].
+        seat_max_time: Longest seat, from its start: it goes on past ``seat_time`` while the face
+            turns by more than ``seat_still`` within 0.2 s (``flush_seat`` only). Seats under
+            ``--preset realistic`` last up to about 1.5 s; under 2 ms of delay the face never comes
+            to rest [s].
         seat_still: See ``seat_max_time`` [rad].
         boost_force: Round pegs: the rim force a push ramps on to, over ``ramp_time``, once its hold
             has ended with a tilt (the extra hold) that has not grown to ``grown_tilt`` and whose
@@ -190,7 +192,7 @@ class BeliefConfig:
     tare: bool = True
     boost_force: float = bounded(100.0, unit="N", low=0.0, low_open=True)
     seat_force: float = bounded(15.0, unit="N", low=0.0)
-    seat_max_time: float = bounded(1.2, unit="s", low=0.0)
+    seat_max_time: float = bounded(3.0, unit="s", low=0.0)
     seat_still: float = bounded(math.radians(0.02), unit="rad", low=0.0)
     seat_damping: float = bounded(0.1, unit="N m s/rad", low=0.0)
     yaw_std: float = bounded(math.radians(1.0), unit="rad", low=0.0, high=math.radians(10.0))
