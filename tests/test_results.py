@@ -7,7 +7,10 @@ a change that alters what a trial does cannot land without the sweep being rerun
 
 from __future__ import annotations
 
+import os
 import sqlite3
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -43,3 +46,35 @@ def test_committed_rows_are_what_the_code_computes():
         m = result.metrics
         now = (result.outcome, m.search_time_s, m.search_length_cm, m.cycle_time_s, m.direction_error_deg)
         assert now == tuple(stored), key
+
+
+#: Prints the OpenBLAS kernel numpy runs, in a fresh interpreter that imports peg_search first.
+CORENAME = """
+import ctypes, glob, os, warnings
+warnings.simplefilter("error")
+import peg_search, numpy
+libs = glob.glob(os.path.dirname(numpy.__file__) + ".libs/libscipy_openblas*")
+lib = ctypes.CDLL(libs[0])
+lib.scipy_openblas_get_corename64_.restype = ctypes.c_char_p
+print(lib.scipy_openblas_get_corename64_().decode())
+"""
+
+
+def _fresh_python(code: str) -> subprocess.CompletedProcess[str]:
+    """``code`` in a new interpreter whose environment sets none of the kernel variables."""
+    env = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_CORETYPE", "NPY_DISABLE_CPU_FEATURES")}
+    return subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=False)
+
+
+def test_importing_the_package_pins_the_blas_kernel_the_stored_rows_were_computed_with():
+    """Where the machine leaves the kernel to OpenBLAS (an AVX-512 CPU would get SkylakeX, whose
+    sums differ in the last bits), importing peg_search first gives every process Haswell's."""
+    done = _fresh_python(CORENAME)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "Haswell"
+
+
+def test_numpy_imported_first_is_warned_of():
+    done = _fresh_python("import numpy, warnings; warnings.simplefilter('error'); import peg_search")
+    assert done.returncode != 0
+    assert "numpy was imported before peg_search" in done.stderr
