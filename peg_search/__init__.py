@@ -10,8 +10,8 @@ if not _os.environ.get("DISPLAY"):
 
 #: The arithmetic a trial depends on, fixed across CPUs (docs/results.md, "The same bits on
 #: every machine"). OpenBLAS and NumPy choose their kernels by the CPU they start on, and OpenBLAS's
-#: AVX-512 and AVX2 kernels sum in different orders: the same trial then ends 1e-7 cm apart on an
-#: Intel and an AMD machine. These pin the AVX2 kernels, which every x86-64 CPU since 2013 runs;
+#: AVX-512 and AVX2 kernels sum in different orders: the same trial then differs in its last bits
+#: on an Intel and an AMD machine, which contact can grow to a different tick. These pin the AVX2 kernels, which every x86-64 CPU with AVX2 runs;
 #: both are read once, when NumPy is first imported, and a value set beforehand is kept.
 NUMERIC_ENVIRONMENT = {
     "OPENBLAS_CORETYPE": "Haswell",
