@@ -11,8 +11,9 @@ if not _os.environ.get("DISPLAY"):
 #: The arithmetic a trial depends on, fixed across CPUs (docs/results.md, "The same bits on
 #: every machine"). OpenBLAS and NumPy choose their kernels by the CPU they start on, and OpenBLAS's
 #: AVX-512 and AVX2 kernels sum in different orders: the same trial then differs in its last bits
-#: on an Intel and an AMD machine, which contact can grow to a different tick. These pin the AVX2 kernels, which every x86-64 CPU with AVX2 runs;
-#: both are read once, when NumPy is first imported, and a value set beforehand is kept.
+#: on an Intel and an AMD machine, which contact can grow to a different tick. These pin the AVX2
+#: kernels, which every x86-64 CPU with AVX2 runs; both are read once, when NumPy is first
+#: imported, and a value set beforehand is kept.
 NUMERIC_ENVIRONMENT = {
     "OPENBLAS_CORETYPE": "Haswell",
     "NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL AVX512_SPR",

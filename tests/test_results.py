@@ -15,6 +15,7 @@ from pathlib import Path
 
 import pytest
 
+from peg_search import NUMERIC_ENVIRONMENT
 from peg_search.cli.flags import sweep_config
 from peg_search.experiment.rig import Rig
 from peg_search.experiment.sweep import grid
@@ -62,7 +63,7 @@ print(lib.scipy_openblas_get_corename64_().decode())
 
 def _fresh_python(code: str) -> subprocess.CompletedProcess[str]:
     """``code`` in a new interpreter whose environment sets none of the kernel variables."""
-    env = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_CORETYPE", "NPY_DISABLE_CPU_FEATURES")}
+    env = {k: v for k, v in os.environ.items() if k not in NUMERIC_ENVIRONMENT}
     return subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=False)
 
 
