@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from peg_search.control.fsm import Outcome
 from peg_search.errors import GeometryError, InvalidParameterError, UnknownNameError
 from peg_search.experiment.storage import save_trial
 from peg_search.experiment.trial import TrialConfig, run_trial, state_names
@@ -93,6 +94,30 @@ def test_success_is_what_the_simulation_says_not_what_the_fsm_believes():
     assert [s for _, s in result.log.timeline][-2:] == ["Finish", "Fail"]
     honest = run_trial(TrialConfig(dr=0.0003, theta=0.0))
     assert honest.outcome == "success"
+
+
+@pytest.mark.parametrize(("lateral", "success"), [(0.0003, True), (0.0106, False), (0.13, False)])
+def test_a_peg_as_deep_as_the_hole_but_off_its_axis_is_no_success(lateral, success):
+    """Deep enough is not inside: a flailing arm (belief under a 3 N m tau bias, dr 6.67 mm, theta
+    -16.4 deg) once flung the peg off the plate's edge, 28 mm below the hole's top, and the FSM's
+    Finish there counted as a success. The hole's inscribed radius is 10.5 mm."""
+    from peg_search.experiment.trial import TrialRunner
+
+    runner = TrialRunner(TrialConfig(dr=0.008, theta=0.0))
+    sim = runner.sim
+    axis, top = sim.hole_axis(), sim.hole_position()
+    side = np.cross(axis, [0.0, 1.0, 0.0])
+    side /= np.linalg.norm(side)
+    rotation = sim.peg_pose(fresh=True)[1]
+    end_face = top - (runner.config.scene.hole_depth - 0.001) * axis + lateral * side
+    sim.peg_pose = lambda fresh=False: (end_face, rotation)  # type: ignore[method-assign]
+    outcome, reason = runner._verify_insertion("fully inserted")
+    assert (outcome == Outcome.SUCCESS) == success, reason
+    if not success:
+        assert (
+            "outside the hole (inside: <= 10.5 mm)" in reason
+            and f"{lateral * 1e3:.1f} mm from its axis" in reason
+        )
 
 
 def test_each_log_row_is_one_instant():

@@ -403,16 +403,27 @@ class TrialRunner:
         """Success only if the simulation agrees: the robot's Finish is its belief, not the truth.
 
         Fully inserted means the true end face {P} is within ``success_margin`` of the hole's
-        bottom (and so inside the hole), depth measured along the true hole's axis; a Finish the truth does not bear out is a failure.
+        bottom, depth measured along the true hole's axis, and inside the hole: no farther from
+        that axis than the hole's inscribed radius (a peg that fell off the plate's edge is as
+        deep, but not in the hole). A Finish the truth does not bear out is a failure.
         """
-        depth = float(self.sim.hole_axis() @ (self.sim.hole_position() - self.sim.peg_pose(fresh=True)[0]))
+        offset_in_world = self.sim.hole_position() - self.sim.peg_pose(fresh=True)[0]
+        axis_in_world = self.sim.hole_axis()
+        depth = float(axis_in_world @ offset_in_world)
+        lateral = float(np.linalg.norm(offset_in_world - depth * axis_in_world))
+        inscribed = min(self.config.scene.hole_footprint().half_size_xy)
         needed = self.config.scene.hole_depth - self.config.success_margin
-        if depth >= needed:
-            return Outcome.SUCCESS, reason
-        return Outcome.FAIL, (
-            f"the FSM reached Finish but the peg is only {depth * 1e3:.1f} mm deep (fully inserted: >= "
-            f"{needed * 1e3:.1f} mm)"
-        )
+        if depth < needed:
+            return Outcome.FAIL, (
+                f"the FSM reached Finish but the peg is only {depth * 1e3:.1f} mm deep (fully inserted: >= "
+                f"{needed * 1e3:.1f} mm)"
+            )
+        if lateral > inscribed:
+            return Outcome.FAIL, (
+                f"the FSM reached Finish {depth * 1e3:.1f} mm below the hole's top but {lateral * 1e3:.1f} mm "
+                f"from its axis, outside the hole (inside: <= {inscribed * 1e3:.1f} mm): the peg left the plate"
+            )
+        return Outcome.SUCCESS, reason
 
     def _end(self, outcome: Outcome, reason: str) -> None:
         self.outcome, self.reason = outcome, reason
