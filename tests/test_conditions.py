@@ -338,6 +338,18 @@ def test_flags_override_the_preset():
     solimp = trial_config(condition_options={"--contact-solimp": "mujoco-default", "--friction": 0.7})
     assert solimp.conditions.world.contact_solimp == (0.9, 0.95, 0.001, 0.5, 2.0)
     assert solimp.scene.friction == 0.7
+
+
+def test_latency_tuning_off_gives_the_law_as_set_and_counts_under_a_delay():
+    untuned = trial_config(condition_options={"--sensor-delay": 1, "--latency-tuning": "off"})
+    tuned = trial_config(condition_options={"--sensor-delay": 1, "--latency-tuning": "on"})
+    assert not untuned.conditions.model.latency_tuned and tuned.conditions.model.latency_tuned
+    assert trial_config(condition_options={"--sensor-delay": 1}).conditions == tuned.conditions
+    study = study_config("latency-tuning", "on,off", methods="tilt", radii=1, angles=2, workers=1,
+                         condition_options={"--sensor-delay": 1})  # fmt: skip
+    sweeps = [level_sweep(study, level) for level in study.levels]
+    assert [s.conditions.model.latency_tuned for s in sweeps] == [True, False]
+    assert sweeps[0].experiment_hash() != sweeps[1].experiment_hash()
     sweep = sweep_config(condition_options={"--hole-tilt": 0.5, "--model-error": 5.0})
     assert math.isclose(sweep.conditions.world.hole_tilt, math.radians(0.5))
     assert math.isclose(sweep.conditions.model.mass_error, 0.05)
@@ -361,6 +373,7 @@ def test_flags_override_the_preset():
         (["--contact-solimp", "0.9,0.95,0.001,0.5,0.5"], "--contact-solimp"),
         (["--contact-timeconst", "0.001"], "--contact-timeconst"),
         (["--model-error", "-5"], "--model-error"),
+        (["--latency-tuning", "maybe"], "--latency-tuning"),
     ],
 )
 def test_bad_condition_values_exit_2_naming_the_flag(args, needle, capsys, tmp_path):

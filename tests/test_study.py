@@ -129,6 +129,7 @@ def test_named_levels_presets_and_choices():
         (["hole-tilt", "--levels", "0,45"], "--levels"),
         (["joint-friction", "--levels", "-1"], "--levels"),
         (["sensor-delay", "--levels", "-2"], "--levels"),
+        (["latency-tuning", "--levels", "on,1"], "--levels"),
     ],
 )
 def test_bad_study_input_is_one_line_and_exit_code_2(args, needle, tmp_path, capsys):

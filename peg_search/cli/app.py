@@ -65,6 +65,8 @@ CONDITION_OPTIONS: tuple[tuple[str, type, str], ...] = (
     ("--tau-ext", str, "Source of tau_ext: ideal (the contacts' joint torques) or observer (a momentum "
      "observer on the controller's model, fed with link-side joint torques)."),
     ("--model-error", float, "The controller's model: peg and link masses off by +-this, signs from --seed [%]."),
+    ("--latency-tuning", str, "on (default): under --sensor-delay the law caps its damping for the delay; off: "
+     "the gains as set, which ring under 1 ms (docs/conditions.md)."),
 )  # fmt: skip
 DrOption = Annotated[float, typer.Option(help="Distance of the hole from the peg's start [mm].")]
 ThetaOption = Annotated[float, typer.Option(help="Direction of the displacement [deg], -360..360.")]

@@ -97,6 +97,7 @@ FLAGS: tuple[Flag, ...] = (
     Flag("--sensor-delay", SensingConditions, "delay", 1e-3, "ms"),
     Flag("--tau-ext", SensingConditions, "tau_ext_source"),
     Flag("--model-error", ControllerModel, "mass_error", 1e-2, "%"),
+    Flag("--latency-tuning", ControllerModel, "latency_tuned"),
     Flag("--methods", SweepConfig, "methods"),
     Flag("--radii", SweepConfig, "radii"),
     Flag("--angles", SweepConfig, "angles"),
@@ -115,6 +116,17 @@ CONDITION_FLAGS: tuple[Flag, ...] = tuple(
     f for f in FLAGS if f.owner in (WorldConditions, SensingConditions, ControllerModel, SensorNoise)
     or f.flag == "--friction"
 )  # fmt: skip
+
+
+#: The values of ``--latency-tuning``.
+ON_OFF = {"on": True, "off": False}
+
+
+def _on_off(text: str) -> bool:
+    """``--latency-tuning``: on or off."""
+    if text not in ON_OFF:
+        raise InvalidParameterError("--latency-tuning", text, "on or off")
+    return ON_OFF[text]
 
 
 def _solimp(text: str) -> tuple[float, ...]:
@@ -167,6 +179,8 @@ def conditions_from_flags(options: Mapping[str, Any]) -> tuple[Conditions, Senso
             continue
         if flag.flag == "--contact-solimp":
             value = _solimp(str(value))
+        elif flag.flag == "--latency-tuning":
+            value = _on_off(str(value))
         elif isinstance(value, int | float) and not isinstance(value, bool):
             value = value * flag.scale
         changes[flag.owner][flag.field] = value
@@ -550,6 +564,8 @@ def study_config(axis: str, levels: str, **sweep_flags: Any) -> StudyConfig:
         allowed, parse = f"comma-separated names, each {bound.allowed()}", str
     elif flag.flag == "--contact-solimp":
         allowed, parse = f"comma-separated named sets, each one of {', '.join(SOLIMP_SETS)}", _solimp_set
+    elif flag.flag == "--latency-tuning":
+        allowed, parse = "comma-separated on or off", ON_OFF.__getitem__
     else:
         kind = "integers" if integer else "numbers"
         allowed = f"comma-separated {kind} [{flag.unit}]" if flag.unit else f"comma-separated {kind}"
