@@ -338,6 +338,10 @@ def test_flags_override_the_preset():
     solimp = trial_config(condition_options={"--contact-solimp": "mujoco-default", "--friction": 0.7})
     assert solimp.conditions.world.contact_solimp == (0.9, 0.95, 0.001, 0.5, 2.0)
     assert solimp.scene.friction == 0.7
+    sweep = sweep_config(condition_options={"--hole-tilt": 0.5, "--model-error": 5.0})
+    assert math.isclose(sweep.conditions.world.hole_tilt, math.radians(0.5))
+    assert math.isclose(sweep.conditions.model.mass_error, 0.05)
+    assert trial_config().conditions.ideal and trial_config().noise == SensorNoise()
 
 
 def test_latency_tuning_off_gives_the_law_as_set_and_counts_under_a_delay():
@@ -350,10 +354,10 @@ def test_latency_tuning_off_gives_the_law_as_set_and_counts_under_a_delay():
     sweeps = [level_sweep(study, level) for level in study.levels]
     assert [s.conditions.model.latency_tuned for s in sweeps] == [True, False]
     assert sweeps[0].experiment_hash() != sweeps[1].experiment_hash()
-    sweep = sweep_config(condition_options={"--hole-tilt": 0.5, "--model-error": 5.0})
-    assert math.isclose(sweep.conditions.world.hole_tilt, math.radians(0.5))
-    assert math.isclose(sweep.conditions.model.mass_error, 0.05)
-    assert trial_config().conditions.ideal and trial_config().noise == SensorNoise()
+    # without a delay the flag changes nothing, so it leaves the experiment (and its store) alone
+    plain = study_config("latency-tuning", "on,off", methods="tilt", radii=1, angles=2, workers=1)
+    assert len({level_sweep(plain, level).experiment_hash() for level in plain.levels}) == 1
+    assert trial_config(condition_options={"--latency-tuning": "off"}).conditions.ideal
 
 
 @pytest.mark.parametrize(

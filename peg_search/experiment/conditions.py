@@ -42,8 +42,12 @@ class Conditions:
 
     @property
     def ideal(self) -> bool:
-        """Whether every condition is the ideal world's."""
-        return self == Conditions()
+        """Whether every condition is the ideal world's.
+
+        The controller's ``latency_tuned`` counts only under a delay, where it changes what a trial
+        does.
+        """
+        return self.to_dict() == _IDEAL_DICT
 
     def to_dict(self) -> dict[str, Any]:
         """The conditions as plain JSON-able values (units as in the fields), by layer.
@@ -66,6 +70,10 @@ class Conditions:
             sensing=SensingConditions(**data.get("sensing", {})),
             model=ControllerModel(**data.get("model", {})),
         )
+
+
+#: :meth:`Conditions.to_dict` of the ideal world.
+_IDEAL_DICT = Conditions().to_dict()
 
 
 class Preset(NamedTuple):
