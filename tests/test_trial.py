@@ -10,8 +10,10 @@ import pytest
 
 from peg_search.control.fsm import Outcome
 from peg_search.errors import GeometryError, InvalidParameterError, UnknownNameError
+from peg_search.experiment.conditions import Conditions
 from peg_search.experiment.storage import save_trial
 from peg_search.experiment.trial import TrialConfig, run_trial, state_names
+from peg_search.sim.config import SceneConfig, WorldConditions
 
 
 def test_the_same_trial_twice_gives_identical_numbers():
@@ -96,14 +98,27 @@ def test_success_is_what_the_simulation_says_not_what_the_fsm_believes():
     assert honest.outcome == "success"
 
 
+_ROUND = {}
+_RECT = {"scene": SceneConfig(peg_shape="rect", peg_size=(0.020, 0.030))}
+_TILTED_YAWED_SQUARE = {
+    "scene": SceneConfig(peg_shape="square", peg_size=0.020),
+    "conditions": Conditions(world=WorldConditions(hole_tilt=math.radians(2.0), hole_tilt_direction=0.8,
+                                                   hole_yaw=math.radians(10.0))),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "case", [_ROUND, _RECT, _TILTED_YAWED_SQUARE], ids=["round", "rect", "tilted-yawed-square"]
+)
 @pytest.mark.parametrize(("lateral", "success"), [(0.0003, True), (0.0106, False), (0.13, False)])
-def test_a_peg_as_deep_as_the_hole_but_off_its_axis_is_no_success(lateral, success):
+def test_a_peg_as_deep_as_the_hole_but_off_its_axis_is_no_success(case, lateral, success):
     """Deep enough is not inside: a flailing arm (belief under a 3 N m tau bias, dr 6.67 mm, theta
     -16.4 deg) once flung the peg off the plate's edge, 28 mm below the hole's top, and the FSM's
-    Finish there counted as a success. The hole's inscribed radius is 10.5 mm."""
+    Finish there counted as a success. Each hole's smaller half width is 10.5 mm (a 20 mm peg, 1 mm
+    clearance); on the tilted plate the offset is taken across the tilted axis."""
     from peg_search.experiment.trial import TrialRunner
 
-    runner = TrialRunner(TrialConfig(dr=0.008, theta=0.0))
+    runner = TrialRunner(TrialConfig(method="spiral", dr=0.008, theta=0.0, **case))
     sim = runner.sim
     axis, top = sim.hole_axis(), sim.hole_position()
     side = np.cross(axis, [0.0, 1.0, 0.0])
