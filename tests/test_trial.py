@@ -12,7 +12,7 @@ from peg_search.control.fsm import Outcome
 from peg_search.errors import GeometryError, InvalidParameterError, UnknownNameError
 from peg_search.experiment.conditions import Conditions
 from peg_search.experiment.storage import save_trial
-from peg_search.experiment.trial import TrialConfig, run_trial, state_names
+from peg_search.experiment.trial import TrialConfig, TrialRunner, run_trial, state_names
 from peg_search.sim.config import SceneConfig, WorldConditions
 
 
@@ -116,8 +116,6 @@ def test_a_peg_as_deep_as_the_hole_but_off_its_axis_is_no_success(case, lateral,
     -16.4 deg) once flung the peg off the plate's edge, 28 mm below the hole's top, and the FSM's
     Finish there counted as a success. Each hole's smaller half width is 10.5 mm (a 20 mm peg, 1 mm
     clearance); on the tilted plate the offset is taken across the tilted axis."""
-    from peg_search.experiment.trial import TrialRunner
-
     runner = TrialRunner(TrialConfig(method="spiral", dr=0.008, theta=0.0, **case))
     sim = runner.sim
     axis, top = sim.hole_axis(), sim.hole_position()
