@@ -14,13 +14,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from faults import CrashOn, DivergeOn
 
 from peg_search.cli import main
+from peg_search.experiment.backends import local as local_backend
+from peg_search.experiment.backends import ray as ray_backend
 from peg_search.experiment.metrics import compute_metrics
 from peg_search.experiment.report import table_i, wilson_interval
 from peg_search.experiment.storage import ResultsStore
 from peg_search.experiment.sweep import SweepConfig, run_sweep
-from peg_search.experiment.worker import FAULT_ENV
 
 SMALL = ["--methods", "tilt", "--radii", "2", "--angles", "3", "--workers", "2"]
 
@@ -98,7 +100,7 @@ def test_a_killed_sweep_resumes_with_every_trial_exactly_once(tmp_path, capsys):
 
 
 def test_a_diverging_trial_is_recorded_and_the_sweep_goes_on(tmp_path, monkeypatch):
-    monkeypatch.setenv(FAULT_ENV, "tilt:0:1")
+    monkeypatch.setattr(local_backend, "run_task", DivergeOn(("tilt", 0, 1)))
     config = SweepConfig(methods=("tilt",), radii=1, angles=3, workers=2, logs=False)
     rows = {(r["i_r"], r["i_theta"]): r for r in run_sweep(config, tmp_path / "s").rows()}
     assert len(rows) == 3
@@ -153,7 +155,7 @@ def test_report_on_an_unreadable_folder(tmp_path, capsys):
 
 
 def test_a_worker_that_dies_is_replaced_and_its_trial_recorded(tmp_path, monkeypatch):
-    monkeypatch.setenv(FAULT_ENV, "crash@tilt:0:0")
+    monkeypatch.setattr(local_backend, "run_task", CrashOn(("tilt", 0, 0)))
     config = SweepConfig(methods=("tilt",), radii=1, angles=2, workers=2, logs=False)
     rows = {(r["i_r"], r["i_theta"]): r for r in run_sweep(config, tmp_path / "s").rows()}
     assert len(rows) == 2
@@ -181,7 +183,11 @@ def test_ray_backend_runs_resumes_and_reports(tmp_path, capsys, monkeypatch):
     """A local Ray instance (2 CPUs here) runs a 1 x 2 sweep; a trial whose worker dies on every
     try is retried by Ray, then stored as failed with Ray's reason; a rerun runs nothing."""
     pytest.importorskip("ray")
-    monkeypatch.setenv(FAULT_ENV, "crash@tilt:0:0")  # inherited by the Ray workers
+    cloudpickle = pytest.importorskip("ray.cloudpickle")
+    import faults
+
+    cloudpickle.register_pickle_by_value(faults)  # the Ray workers cannot import the tests
+    monkeypatch.setattr(ray_backend, "_run_remote", faults.remote_crash_on(("tilt", 0, 0)))
     out = tmp_path / "ray"
     args = _ray_sweep(out, angles=2)
     assert main(args) == 0

@@ -63,8 +63,6 @@ class TrialConfig:
         success_margin: Success (from the simulation's truth) needs {P} within this of the hole's
             bottom [m]; a little more lenient than the FSM's own 2 mm, so that it catches a wrong
             Finish without second-guessing a right one by micrometres.
-        fault: Test hook: ``"nan_torque"`` makes the law return NaN torques from 1 s on, so that
-            the failure path (divergence) can be tested; None in real use.
         conditions: Reality conditions (joint friction, hole tilt and height, contacts, sensor
             delay and bias, the source of tau_ext, model error); the default is the ideal world.
     """
@@ -80,7 +78,6 @@ class TrialConfig:
     seed: int = bounded(0, low=0, integer=True)
     log_every: int = bounded(10, low=1, integer=True)
     success_margin: float = bounded(0.003, unit="m", low=0.0)
-    fault: str | None = bounded(None, choices=("nan_torque",), optional=True)
     conditions: Conditions = field(default_factory=Conditions)
 
     def __post_init__(self) -> None:
@@ -340,16 +337,7 @@ class TrialRunner:
         self._beliefs = _BeliefRecorder()
         self.outcome: Outcome | None = None
         self.reason = ""
-
-        controller, sim = self.rig.controller, self.sim
-        law: ControlLaw = controller.write_torque
-
-        def faulty_law(q: np.ndarray, dq: np.ndarray, out: np.ndarray) -> None:  # test hook: NaN from 1 s on
-            law(q, dq, out)
-            if sim.time >= 1.0:
-                out[:] = np.nan
-
-        self._law: ControlLaw = faulty_law if config.fault == "nan_torque" else law
+        self._law: ControlLaw = self.rig.controller.write_torque
 
     @property
     def done(self) -> bool:

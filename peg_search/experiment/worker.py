@@ -10,7 +10,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import os
 import traceback
 from pathlib import Path
 from typing import NamedTuple
@@ -22,11 +21,7 @@ from peg_search.experiment.storage import TrialFiles, TrialRow, save_trial, tria
 from peg_search.experiment.trial import TrialConfig, run_trial
 from peg_search.sim.config import SceneConfig
 
-__all__ = ["FAULT_ENV", "SweepTask", "TaskOutput", "error_row", "run_task"]
-
-#: Test hook: ``"method:i_r:i_theta"`` makes that trial's law return NaN torques (it diverges);
-#: ``"crash@method:i_r:i_theta"`` kills its worker process instead.
-FAULT_ENV = "PEG_SEARCH_FAULT"
+__all__ = ["SweepTask", "TaskOutput", "error_row", "run_task"]
 
 
 class SweepTask(NamedTuple):
@@ -88,13 +83,7 @@ def run_task(task: SweepTask, return_files: bool = False) -> TaskOutput:
         return_files: With a ``task.log_dir``: return the trial folder's files in the output for
             the main process to write (no shared filesystem) instead of writing them here.
     """
-    fault = os.environ.get(FAULT_ENV, "")
     config = task.config
-    key = ":".join(map(str, task.key))
-    if fault == key:
-        config = dataclasses.replace(config, fault="nan_torque")
-    elif fault == f"crash@{key}":
-        os._exit(13)
     row = error_row(task, "not run", json.dumps(versions()))  # until the trial has a result
     files = None
     try:
