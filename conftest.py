@@ -1,3 +1,9 @@
-"""Loaded before tests/conftest.py: peg_search fixes NumPy's kernels on import, before NumPy loads."""
+"""Loaded before tests/conftest.py: the suite pins NumPy's kernels before NumPy loads.
 
-import peg_search  # noqa: F401
+The test suite owns its process, as the ``peg-search`` command owns its own, so it applies the
+numeric environment (:mod:`peg_search.numeric`) that the stored rows were computed with.
+"""
+
+from peg_search.numeric import apply_numeric_environment
+
+apply_numeric_environment()

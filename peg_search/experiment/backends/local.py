@@ -15,6 +15,7 @@ from multiprocessing import get_all_start_methods, get_context
 
 from peg_search.experiment.backends.base import Backend, StoreOutput
 from peg_search.experiment.worker import SweepTask, TaskOutput, error_row, run_task
+from peg_search.numeric import spawned_worker_setup
 
 __all__ = ["LocalBackend"]
 
@@ -63,10 +64,14 @@ def _run_pool(
     retry: list[SweepTask] = []
     # fork where the platform has it and this process runs no other thread (forking a threaded
     # process can deadlock): workers then need no importable __main__ (a script without a main
-    # guard, stdin) and start without re-importing the package. Otherwise spawn.
+    # guard, stdin) and start without re-importing the package. Otherwise spawn, and each worker
+    # applies the numeric environment before NumPy loads (peg_search.numeric).
     safe_to_fork = "fork" in get_all_start_methods() and threading.active_count() == 1
     context = get_context("fork" if safe_to_fork else "spawn")
-    with ProcessPoolExecutor(max_workers=min(workers, len(tasks)), mp_context=context) as pool:
+    pool = ProcessPoolExecutor(
+        max_workers=min(workers, len(tasks)), mp_context=context, initializer=spawned_worker_setup
+    )
+    with pool:
         queue = iter(tasks)
         running: dict[Future[TaskOutput], SweepTask] = {}
         broken = [False]

@@ -10,15 +10,14 @@ installed (``docs/cluster.md``). A task whose worker or node dies is retried by 
 
 from __future__ import annotations
 
-import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from peg_search import NUMERIC_ENVIRONMENT
 from peg_search.errors import PegSearchError
 from peg_search.experiment.backends.base import Backend, StoreOutput
 from peg_search.experiment.worker import SweepTask, TaskOutput, error_row, run_task
+from peg_search.numeric import NUMERIC_ENVIRONMENT
 
 __all__ = ["RayBackend", "RayUnavailableError"]
 
@@ -74,8 +73,9 @@ class RayBackend(Backend):
                 '--backend ray needs Ray: install the extra with pip install -e ".[ray]" (or "peg-search[ray]")'
             ) from None
         started_here = not ray.is_initialized()
-        # The cluster's workers get the driver's numeric kernels (peg_search.NUMERIC_ENVIRONMENT).
-        env_vars = {name: os.environ[name] for name in NUMERIC_ENVIRONMENT}
+        # The cluster's workers are peg-search's own processes: they get the pinned kernels
+        # (peg_search.numeric), whatever the driver's process runs.
+        env_vars = dict(NUMERIC_ENVIRONMENT)
         runtime_env = {"working_dir": str(_checkout()), "excludes": EXCLUDES, "env_vars": env_vars}
         if started_here:
             try:
