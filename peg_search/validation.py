@@ -164,15 +164,17 @@ def validate(config: Any) -> None:
             bound.check(f.name, getattr(config, f.name), owner)
 
 
-def validate_for_scene(config: Any, scene: Any) -> None:
-    """Let a strategy's config check itself against the scene, if it has such a check.
+def validate_for_scene(config: Any, geometry: Any) -> None:
+    """Let a strategy's config check itself against the scene's nominal geometry, if it has such a check.
 
-    A strategy config may define ``validate_for(scene)`` (a spiral's pitch must stay below the
-    clearance); a config without one, or None, passes.
+    A strategy config may define ``validate_for(geometry)`` (a spiral's pitch must stay below the
+    clearance); it is handed what the robot is told of the scene
+    (:class:`peg_search.control.knowledge.NominalGeometry`: no true pose). A config without one, or
+    None, passes.
     """
     check = getattr(config, "validate_for", None)
     if check is not None:
-        check(scene)
+        check(geometry)
 
 
 def check_finite(name: str, value: float) -> float:

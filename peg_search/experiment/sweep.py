@@ -29,12 +29,12 @@ from peg_search.errors import InvalidParameterError, UnknownNameError
 from peg_search.experiment.backends import Backend, make_backend
 from peg_search.experiment.conditions import Conditions
 from peg_search.experiment.storage import ResultsStore, TrialRow, log_folder, write_files
-from peg_search.experiment.trial import TrialConfig, strategy_parameters
+from peg_search.experiment.trial import TrialConfig, check_strategy_for_scene, strategy_parameters
 from peg_search.experiment.worker import SweepTask, TaskOutput
 from peg_search.sim.config import SceneConfig, WorldConditions, without_later_defaults
 from peg_search.sim.robots import DEFAULT_ROBOT, joint_friction, robot_named
 from peg_search.strategies import STRATEGIES
-from peg_search.validation import BOUND_KEY, Bound, bounded, validate, validate_for_scene
+from peg_search.validation import BOUND_KEY, Bound, bounded, validate
 
 __all__ = [
     "PAPER_DR_RANGE_MM", "PAPER_PEG_RADIUS", "SweepConfig", "grid", "paper_dr_range", "run_sweep", "video_keys",
@@ -106,7 +106,7 @@ class SweepConfig:
             bound = Bound(unit="m", low=low, high=overlap, high_open=True)
             bound.check(name, getattr(self, name), SweepConfig)
         for config in self.strategies.values():
-            validate_for_scene(config, self.scene)
+            check_strategy_for_scene(config, self.scene)
         joint_friction(robot_named(self.scene.robot), self.conditions.world.joint_friction, WorldConditions)
 
     def experiment(self) -> dict[str, Any]:

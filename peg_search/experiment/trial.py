@@ -1,8 +1,10 @@
 """One experiment: start above the estimate, run the FSM over the 1 kHz law, log, score.
 
 The runner is the only code that knows both sides of the sensing boundary: it places the true hole
-(from :class:`TrialConfig`), gives the robot only the estimate p_hat = hole - e, steps the simulator,
-and records what happened. The FSM and the strategy see observations alone.
+(from :class:`TrialConfig`), tells the robot only what :func:`robot_knowledge` puts in a
+:class:`~peg_search.control.knowledge.RobotKnowledge` (the nominal geometry and the estimate
+p_hat = hole - e), steps the simulator, and records what happened. The FSM and the strategy are
+built from that knowledge (:func:`robot_fsm`) and see observations alone.
 """
 
 from __future__ import annotations
@@ -16,10 +18,12 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from peg_search.control.dynamics import Dynamics
 from peg_search.control.fsm import FsmConfig, InsertionFsm, Outcome, State
 from peg_search.control.impedance import Command, rpy_of
+from peg_search.control.knowledge import NominalGeometry, RobotKnowledge
 from peg_search.control.sensing import SensorNoise
-from peg_search.errors import DivergenceError, GeometryError, UnknownNameError
+from peg_search.errors import DivergenceError, GeometryError, InvalidParameterError, UnknownNameError
 from peg_search.experiment.conditions import Conditions
 from peg_search.experiment.metrics import Metrics, compute_metrics
 from peg_search.experiment.rig import START_HEIGHT, Rig
@@ -36,6 +40,10 @@ __all__ = [
     "TrialLog",
     "TrialResult",
     "TrialRunner",
+    "check_strategy_for_scene",
+    "nominal_geometry",
+    "robot_fsm",
+    "robot_knowledge",
     "run_trial",
     "state_names",
     "strategy_parameters",
@@ -90,7 +98,7 @@ class TrialConfig:
                           error=GeometryError)  # fmt: skip
             bound.check("dr", self.dr, TrialConfig)
         strategy = self.strategy if self.strategy is not None else STRATEGIES[self.method].config({})
-        validate_for_scene(strategy, self.scene)  # the defaults too (tilt refuses a square peg)
+        check_strategy_for_scene(strategy, self.scene)  # the defaults too (tilt refuses a square peg)
         joint_friction(robot_named(self.scene.robot), self.conditions.world.joint_friction, WorldConditions)
 
     @property
@@ -136,17 +144,71 @@ def strategy_parameters(config: Any) -> Any:
     return d
 
 
-def _nominal_geometry(scene: SceneConfig) -> dict[str, Any]:
-    """The FSM's nominal geometry: the radii, and a non-round scene's peg and hole footprints.
+def nominal_geometry(scene: SceneConfig) -> NominalGeometry:
+    """The scene as the robot is told it: shape, sizes, clearance and depth, never the true pose.
 
     A square or rectangular peg's radii are its and its hole's inscribed ones (the least half
-    width). Nominal geometry only (the shape, its size and the clearance), never the true pose.
+    width), and it carries their footprints; the round peg's are None.
     """
     if scene.peg_shape == "round":
-        return {"peg_radius": scene.peg_radius, "hole_radius": scene.hole_radius}
+        return NominalGeometry(
+            scene.peg_shape, scene.peg_radius, scene.hole_radius, scene.clearance, scene.hole_depth
+        )
     peg, hole = scene.peg_footprint(), scene.hole_footprint()
-    return {"peg_radius": min(peg.half_size_xy), "hole_radius": min(hole.half_size_xy),
-            "peg_footprint": peg, "hole_footprint": hole}  # fmt: skip
+    return NominalGeometry(scene.peg_shape, min(peg.half_size_xy), min(hole.half_size_xy), scene.clearance,
+                           scene.hole_depth, peg, hole)  # fmt: skip
+
+
+def check_strategy_for_scene(strategy: Any, scene: SceneConfig) -> None:
+    """Let a strategy's config check itself against the scene's nominal geometry alone.
+
+    The config's ``validate_for`` sees :func:`nominal_geometry`, not the scene (whose
+    ``hole_position`` is the true hole); a refusal of one of the geometry's fields is re-raised as
+    the scene's field of that name, so that the CLI names the flag that set it.
+    """
+    try:
+        validate_for_scene(strategy, nominal_geometry(scene))
+    except InvalidParameterError as exc:
+        if exc.owner is not NominalGeometry:
+            raise
+        raise type(exc)(exc.name, exc.value, exc.allowed, bound=exc.bound, owner=SceneConfig) from None
+
+
+def robot_knowledge(config: TrialConfig) -> RobotKnowledge:
+    """What the robot is told about ``config``: the one place that turns the truth into knowledge.
+
+    The nominal geometry of the scene, the estimate p_hat = hole - (e, 0) of the hole, the start
+    :data:`~peg_search.experiment.rig.START_HEIGHT` above it, and the robot's own settings (method,
+    strategy config, FSM config); nothing of the true hole's pose or of the world's conditions.
+    """
+    hole = np.array(config.scene.hole_position)
+    e = config.displacement
+    p_hat = hole - np.array([e[0], e[1], 0.0])
+    return RobotKnowledge(
+        method=config.method,
+        strategy=config.strategy,
+        fsm=config.fsm,
+        geometry=nominal_geometry(config.scene),
+        p_hole_estimate_in_world=p_hat,
+        position_start_in_world=p_hat + np.array([0.0, 0.0, START_HEIGHT]),
+    )
+
+
+def robot_fsm(knowledge: RobotKnowledge, dynamics: Dynamics) -> InsertionFsm:
+    """The FSM and its search strategy, built from the robot's knowledge and its model of its arm alone."""
+    geometry = knowledge.geometry
+    return InsertionFsm(
+        make_strategy(knowledge.method, knowledge.strategy),
+        dynamics,
+        knowledge.p_hole_estimate_in_world,
+        peg_radius=geometry.peg_radius,
+        hole_radius=geometry.hole_radius,
+        hole_depth=geometry.hole_depth,
+        position_start_in_world=knowledge.position_start_in_world,
+        config=knowledge.fsm,
+        peg_footprint=geometry.peg_footprint,
+        hole_footprint=geometry.hole_footprint,
+    )
 
 
 class TrialLog(NamedTuple):
@@ -314,20 +376,12 @@ class TrialRunner:
         self.config = config
         self.rig = rig = rig or Rig.build(config.scene, config.noise, config.seed, config.conditions)
         self.sim = sim = rig.sim
-        hole = np.array(config.scene.hole_position)
         self.e_true = config.displacement
-        p_hat = hole - np.array([self.e_true[0], self.e_true[1], 0.0])
-        rig.start_above(p_hat, seed=config.seed)
-        self.strategy = make_strategy(config.method, config.strategy)
-        self.fsm = InsertionFsm(
-            self.strategy,
-            rig.dynamics,
-            p_hat,
-            hole_depth=config.scene.hole_depth,
-            position_start_in_world=p_hat + np.array([0.0, 0.0, START_HEIGHT]),
-            config=config.fsm,
-            **_nominal_geometry(config.scene),
-        )
+        #: All the robot is told (the FSM and the strategy are built from it alone).
+        self.knowledge = knowledge = robot_knowledge(config)
+        rig.start_above(knowledge.p_hole_estimate_in_world, seed=config.seed)
+        self.fsm = robot_fsm(knowledge, rig.dynamics)
+        self.strategy = self.fsm.strategy
         self._state_index = {name: i for i, name in enumerate(state_names())}
         self.steps_per_tick = max(1, round(1.0 / (FSM_RATE * sim.timestep)))
         self.n_ticks = math.ceil(config.time_limit * FSM_RATE)

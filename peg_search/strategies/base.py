@@ -23,7 +23,12 @@ __all__ = ["BeliefSnapshot", "SceneGeometry", "SearchAction", "SearchContext", "
 
 
 class SceneGeometry(Protocol):
-    """The nominal geometry a strategy's config may be checked against (a scene config has it)."""
+    """The nominal geometry a strategy's config is checked against, in its ``validate_for``.
+
+    What is passed is what the robot is told (:class:`peg_search.control.knowledge.NominalGeometry`),
+    never the scene's config: no true pose of the hole. A square or rectangular peg's radii are the
+    inscribed ones.
+    """
 
     @property
     def peg_radius(self) -> float:
