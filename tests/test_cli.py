@@ -134,3 +134,50 @@ def test_a_preset_sets_the_sensor_noise_and_a_flag_overrides_it(tmp_path):
     assert main([*args, "--tau-noise", "0.05", "--out", str(tmp_path / "b")]) == 0
     noise = json.loads((tmp_path / "b" / "trial.json").read_text())["config"]["noise"]
     assert noise["tau_ext_std"] == 0.05 and noise["q_std"] == 2e-05
+
+
+def _contents(folder):
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def test_trial_out_refuses_a_folder_it_did_not_write_before_any_trial_runs(monkeypatch, tmp_path, capsys):
+    import peg_search.experiment.trial as trial_module
+    from peg_search.experiment.storage import ResultsStore
+
+    def no_trial(*args, **kwargs):
+        raise AssertionError("a trial ran before its --out was checked")
+
+    monkeypatch.setattr(trial_module, "run_trial", no_trial)
+    monkeypatch.setattr(trial_module.TrialRunner, "__init__", no_trial)
+    sweep, study, mine = tmp_path / "sweep", tmp_path / "study", tmp_path / "mine"
+    ResultsStore(sweep).close()
+    (sweep / "table1.md").write_text("Table I")
+    study.mkdir()
+    (study / "study.json").write_text("{}")
+    mine.mkdir()
+    (mine / "notes.txt").write_text("mine")
+    for folder, needle in ((sweep, "a sweep's store"), (study, "study.json"), (mine, "notes.txt")):
+        before = _contents(folder)
+        assert main(["trial", "--out", str(folder)]) == 2
+        lines = capsys.readouterr().err.strip().splitlines()
+        assert len(lines) == 1 and str(folder) in lines[0] and needle in lines[0] and "--out" in lines[0]
+        assert _contents(folder) == before  # the sweep, the study and the file intact
+
+
+def test_a_rerun_keeps_its_pictures_and_other_parameters_get_their_own_folder(monkeypatch, tmp_path, capsys):
+    monkeypatch.chdir(tmp_path)
+    args = ["trial", "--time-limit", "1", "--json"]
+    assert main(args) == 0
+    (folder,) = (tmp_path / "runs").iterdir()
+    (folder / "figures").mkdir()
+    (folder / "figures" / "trial_top_view.png").write_bytes(b"figure")
+    (folder / "trial.mp4").write_bytes(b"video")
+    assert main(args) == 0  # the same trial into its own folder again
+    assert (folder / "figures" / "trial_top_view.png").read_bytes() == b"figure"
+    assert (folder / "trial.mp4").read_bytes() == b"video" and (folder / "trial.json").is_file()
+    assert main([*args, "--clearance", "0.8"]) == 0  # another configuration: another default folder
+    assert len(list((tmp_path / "runs").iterdir())) == 2
+    capsys.readouterr()
+    assert main([*args, "--time-limit", "2", "--out", str(folder)]) == 2
+    assert "other parameters (differing: time_limit)" in capsys.readouterr().err
+    assert json.loads((folder / "trial.json").read_text())["config"]["time_limit"] == 1.0

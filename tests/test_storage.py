@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
+import re
 import shutil
 import sqlite3
 from pathlib import Path
@@ -17,11 +19,14 @@ from peg_search.experiment.report import write_table_i
 from peg_search.experiment.storage import (
     COLUMNS,
     DATABASE,
+    META_FILE,
     ResultsStore,
     StoreError,
     TrialRow,
     load_trial,
+    replacing,
     save_trial,
+    trial_folder_name,
     trial_summary,
 )
 from peg_search.experiment.sweep import run_sweep
@@ -95,10 +100,9 @@ def test_a_trial_folder_reads_back_what_was_written(tmp_path, fake_result):
     result = fake_result()
     config = TrialConfig(dr=result.dr_mm * 1e-3, theta=0.1)
     folder = tmp_path / "trial"
-    folder.mkdir()
-    (folder / "stale.txt").write_text("from an earlier trial")  # replaced whole
+    folder.mkdir()  # an empty folder is taken
     assert save_trial(result, config, folder) == folder
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["trial"]  # no NAME.partial left
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["trial"]  # nothing left beside it
     assert sorted(p.name for p in folder.iterdir()) == ["log.npz", "trial.json"]
     saved = load_trial(folder)
     assert saved.result == json.loads(json.dumps(trial_summary(result)))
@@ -132,3 +136,95 @@ def test_a_summary_holds_the_rows_result_columns_and_the_timeline(fake_result):
 def test_a_folder_without_its_files_is_refused_naming_them(tmp_path):
     with pytest.raises(StoreError, match=r"not a trial folder \(trial.json and log.npz expected\)"):
         load_trial(tmp_path)
+
+
+def _contents(folder: Path) -> dict[str, bytes]:
+    """Every file under ``folder`` by its relative path, with its bytes."""
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def test_a_rerun_replaces_the_result_and_keeps_the_pictures_drawn_beside_it(tmp_path, fake_result):
+    config = TrialConfig(dr=0.0066, theta=0.1)
+    folder = save_trial(fake_result(), config, tmp_path / "trial")
+    (folder / "figures").mkdir()
+    (folder / "figures" / "trial_top_view.png").write_bytes(b"figure")
+    (folder / "trial.mp4").write_bytes(b"video")
+    save_trial(fake_result(estimate=False), config, folder)  # the same trial again, another result
+    files = _contents(folder)
+    assert sorted(files) == ["figures/trial_top_view.png", "log.npz", "trial.json", "trial.mp4"]
+    assert files["figures/trial_top_view.png"] == b"figure" and files["trial.mp4"] == b"video"
+    assert load_trial(folder).result["e_estimate_mm"] is None  # the new result
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["trial"]
+
+
+@pytest.mark.parametrize(
+    ("setup", "needle"),
+    [
+        ("foreign", "files a trial does not write (notes.txt)"),
+        ("sweep", "a sweep's store (results.sqlite)"),
+        ("study", "files a trial does not write (study.json)"),
+        ("other", "other parameters (differing: dr, time_limit)"),
+        ("damaged", "trial.json is damaged"),
+    ],
+)
+def test_a_folder_that_holds_anything_else_is_refused_and_left_untouched(
+    tmp_path, fake_result, setup, needle
+):
+    folder = tmp_path / "out"
+    if setup == "foreign":
+        folder.mkdir()
+        (folder / "notes.txt").write_text("mine")
+    elif setup == "sweep":
+        ResultsStore(folder).close()
+        save_trial(fake_result(), TrialConfig(dr=0.0066, theta=0.1), folder / "logs" / "tilt" / "r00_t00")
+    elif setup == "study":
+        folder.mkdir()
+        (folder / "study.json").write_text("{}")
+    elif setup == "other":
+        save_trial(fake_result(), TrialConfig(dr=0.007, theta=0.1, time_limit=20.0), folder)
+    else:
+        save_trial(fake_result(), TrialConfig(dr=0.0066, theta=0.1), folder)
+        (folder / META_FILE).write_text("{not json")
+    before = _contents(folder)
+    with pytest.raises(StoreError, match=re.escape(needle)) as refused:
+        save_trial(fake_result(), TrialConfig(dr=0.0066, theta=0.1), folder)
+    assert str(folder) in str(refused.value)
+    assert _contents(folder) == before
+
+
+def test_an_interrupted_write_leaves_the_file_as_it_was_and_no_temporary(tmp_path):
+    path = tmp_path / "trial.mp4"
+    path.write_bytes(b"old")
+    with pytest.raises(KeyboardInterrupt), replacing(path) as partial:
+        partial.write_bytes(b"half")
+        raise KeyboardInterrupt
+    assert path.read_bytes() == b"old" and sorted(p.name for p in tmp_path.iterdir()) == ["trial.mp4"]
+    with replacing(path) as partial:
+        partial.write_bytes(b"new")
+    assert path.read_bytes() == b"new" and sorted(p.name for p in tmp_path.iterdir()) == ["trial.mp4"]
+
+
+def test_a_default_trial_folder_is_unique_to_its_configuration():
+    config = TrialConfig(dr=0.0066, theta=math.radians(-137))
+    name = trial_folder_name(config)
+    assert name.startswith("trial-tilt-dr6.6-theta-137-") and len(name.rsplit("-", 1)[1]) == 8
+    assert trial_folder_name(TrialConfig(dr=0.0066, theta=math.radians(-137))) == name
+    others = {
+        trial_folder_name(dataclasses.replace(config, time_limit=20.0)),
+        trial_folder_name(
+            dataclasses.replace(config, scene=dataclasses.replace(config.scene, clearance=5e-4))
+        ),
+        trial_folder_name(dataclasses.replace(config, seed=1)),
+    }
+    assert len(others) == 3 and name not in others
+
+
+def test_figures_that_cannot_be_written_are_one_line_and_exit_code_2(tmp_path, fake_result, capsys):
+    from peg_search.cli import main
+
+    folder = save_trial(fake_result(), TrialConfig(dr=0.0066, theta=0.1), tmp_path / "trial")
+    (folder / "figures").write_text("mine")  # a file where the figures' folder would go
+    assert main(["plot", str(folder)]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and "cannot write the figures" in lines[0] and str(folder / "figures") in lines[0]
+    assert (folder / "figures").read_text() == "mine"

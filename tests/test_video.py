@@ -199,3 +199,41 @@ def test_an_arrow_ends_where_a_line_between_the_same_points_ends(scene):
     (arrow_top, arrow_bottom), (line_top, line_bottom) = ((r[0], r[-1]) for r in rows)
     # 29 px long; the pointed tip fades out over a few pixels (half length would be 15 px short)
     assert abs(arrow_top - line_top) <= 1 and abs(arrow_bottom - line_bottom) <= 4
+
+
+def test_a_video_path_under_a_file_is_refused_before_any_frame_renders(saved, tmp_path, monkeypatch, capsys):
+    import peg_search.viz.video as video_module
+
+    def no_render(*args, **kwargs):
+        raise AssertionError("rendering began before the video's path was checked")
+
+    monkeypatch.setattr(video_module.TrialPictures, "__init__", no_render)
+    (tmp_path / "file").write_text("mine")
+    for args in (
+        ["--out", str(tmp_path / "file" / "x.mp4")],
+        ["--out", str(tmp_path / "file" / "x.png"), "--at", "1"],
+    ):
+        assert main(["video", str(saved), *args]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "--out" in err[0] and "not the file" in err[0]
+    assert (tmp_path / "file").read_text() == "mine"
+
+
+def test_an_interrupted_render_leaves_the_earlier_video_whole(saved, tmp_path, monkeypatch):
+    path = tmp_path / "x.mp4"
+    path.write_bytes(b"an earlier video")
+    frame = TrialPictures.frame
+    drawn = []
+
+    def interrupted(self, instant):
+        if drawn:
+            raise KeyboardInterrupt
+        drawn.append(instant)
+        return frame(self, instant)
+
+    monkeypatch.setattr(TrialPictures, "frame", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        replay_video(saved, path, VideoOptions(fps=4, **FAST))
+    assert path.read_bytes() == b"an earlier video" and sorted(p.name for p in tmp_path.iterdir()) == [
+        "x.mp4"
+    ]

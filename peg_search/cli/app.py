@@ -258,7 +258,14 @@ def trial(
     robot: RobotOption = "iiwa14",
     peg_shape: PegShapeOption = "round",
     peg_size: PegSizeOption = None,
-    out: Annotated[Path | None, typer.Option(help="Folder for log.npz and trial.json.")] = None,
+    out: Annotated[
+        Path | None,
+        typer.Option(
+            help="Folder for log.npz and trial.json: new, empty, or this same trial's (its figures and videos "
+            "stay) [default: runs/trial-METHOD-drDR-thetaTHETA-HASH, HASH of every parameter].",
+            show_default=False,
+        ),
+    ] = None,
     video: Annotated[Path | None, typer.Option(help="Also render the trial to this video (.mp4).")] = None,
     video_speed: Annotated[float, typer.Option(help="Video: simulated seconds per video second.")] = 1.0,
     as_json: Annotated[bool, typer.Option("--json", help="Print the result as one JSON line.")] = False,
@@ -266,7 +273,7 @@ def trial(
     condition_options: dict[str, Any] | None = None,
 ) -> None:
     """Run one insertion experiment, print its summary and save its log."""
-    from peg_search.cli.flags import checked, output_file, output_folder, trial_config
+    from peg_search.cli.flags import checked, output_file, trial_config, trial_folder
     from peg_search.experiment.storage import save_trial
     from peg_search.experiment.trial import run_trial
     from peg_search.validation import Bound
@@ -279,7 +286,7 @@ def trial(
         tau_noise=tau_noise, strategy_options=strategy_options, condition_options=condition_options,
         robot=robot, peg_shape_name=peg_shape, peg_size=peg_size,
     )  # fmt: skip
-    folder = output_folder("--out", out or Path("runs") / f"trial-{method}-dr{dr:g}-theta{theta:g}")
+    folder = trial_folder("--out", out, config)
     checked("--video-speed", video_speed, Bound(low=0.0, low_open=True))
     if video is not None:
         output_file("--video", video, VIDEO_SUFFIXES)
@@ -346,23 +353,26 @@ def video(
     samples: Annotated[int, typer.Option(help="Multisampling of the offscreen buffer.")] = 8,
 ) -> None:
     """Render a saved trial from its log (never simulates): overview beside a tilt close-up."""
-    from peg_search.cli.flags import checked
+    from peg_search.cli.flags import checked, output_file
+    from peg_search.experiment.storage import load_trial
     from peg_search.validation import Bound
-    from peg_search.viz.video import VideoOptions, replay_still, replay_video
+    from peg_search.viz.video import STILL_SUFFIXES, VIDEO_SUFFIXES, VideoOptions, write_still, write_video
 
     speed = checked("--speed", speed, Bound(low=0.0, low_open=True))
     options = VideoOptions(
         fps=fps, speed=speed, size=(height, width), shadow_size=shadow_size, samples=samples
     )
+    saved = load_trial(run_dir)
     if at is not None:
-        path = out or run_dir / f"frame-{at:g}s.png"
-        sample = replay_still(run_dir, checked("--at", at, Bound(unit="s", low=0.0)), path, options)
+        instant = checked("--at", at, Bound(unit="s", low=0.0))
+        path = output_file("--out", out or run_dir / f"frame-{at:g}s.png", STILL_SUFFIXES)
+        sample = write_still(saved, instant, path, options)
         console.print(
             f"frame at {sample.time:g} s (log row {sample.index}, {sample.state}) written to [bold]{path}[/]"
         )
         return
-    path = out or run_dir / "trial.mp4"
-    stats = replay_video(run_dir, path, options)
+    path = output_file("--out", out or run_dir / "trial.mp4", VIDEO_SUFFIXES)
+    stats = write_video(saved, path, options)
     console.print(
         f"{stats.frames} frames written to [bold]{path}[/] in {stats.wall_s:.1f} s: "
         f"{stats.render_ms_per_frame:.0f} ms per frame to render, {stats.encode_ms_per_frame:.0f} ms to encode"

@@ -22,6 +22,7 @@ from peg_search.control.fsm import FsmConfig
 from peg_search.control.sensing import SensingConditions, SensorNoise
 from peg_search.errors import InvalidParameterError, UnknownNameError
 from peg_search.experiment.conditions import PRESETS, Conditions
+from peg_search.experiment.storage import check_trial_folder, trial_folder_name, trial_parameters
 from peg_search.experiment.study import StudyConfig
 from peg_search.experiment.sweep import SweepConfig, paper_dr_range
 from peg_search.experiment.trial import TrialConfig
@@ -45,6 +46,7 @@ __all__ = [
     "study_config",
     "sweep_config",
     "trial_config",
+    "trial_folder",
 ]
 
 T = TypeVar("T")
@@ -242,6 +244,11 @@ def checked(flag: str, value: T, bound: Bound) -> T:
 
 def output_folder(flag: str, path: Path) -> Path:
     """``path`` if it is, or can be made, a writable folder; it is created (before any work)."""
+    under_file = next((p for p in (path, *path.parents) if p.exists() and not p.is_dir()), None)
+    if under_file is not None:
+        raise InvalidParameterError(
+            flag, str(path), f"a folder (not the file {under_file} or a path under it)"
+        )
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -264,6 +271,25 @@ def output_file(flag: str, path: Path, suffixes: tuple[str, ...]) -> Path:
     except InvalidParameterError as exc:
         raise InvalidParameterError(flag, str(path), f"a file in {exc.allowed}") from None
     return path
+
+
+def trial_folder(flag: str, path: Path | None, config: TrialConfig) -> Path:
+    """Where a trial of ``config`` writes its files, checked and created before any work.
+
+    Args:
+        flag: The flag that gave ``path`` (``--out``).
+        path: The folder; None: ``runs/`` and a name unique to the configuration
+            (:func:`~peg_search.experiment.storage.trial_folder_name`).
+        config: The trial.
+
+    Raises:
+        StoreError: The folder holds something the trial may not replace
+            (:func:`~peg_search.experiment.storage.check_trial_folder`).
+        InvalidParameterError: It cannot be created or written.
+    """
+    folder = path if path is not None else Path("runs") / trial_folder_name(config)
+    check_trial_folder(folder, trial_parameters(config))
+    return output_folder(flag, folder)
 
 
 def _strategy_configs(methods: tuple[str, ...], options: Mapping[str, Any]) -> dict[str, Any]:

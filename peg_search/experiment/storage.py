@@ -7,21 +7,27 @@
   holds one experiment. The table's columns derive from :class:`TrialRow`'s fields.
 - A trial's folder: ``trial.json`` (parameters, the result's summary, versions), ``log.npz``
   (the time series) and, when the strategy keeps a belief, ``belief.npz`` (:class:`BeliefLog`),
-  written atomically (into ``NAME.partial``, renamed into place) by :func:`save_trial` and read
-  back by :func:`load_trial`.
+  written by :func:`save_trial` and read back by :func:`load_trial`. Each file is written under a
+  temporary name and renamed into place, ``trial.json`` last, so that a folder holds a whole
+  result or no ``trial.json``. A trial writes only into a new or empty folder or over an earlier
+  result of the same configuration, whose figures and videos stay (:func:`check_trial_folder`):
+  nothing peg-search did not write is ever replaced.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import io
 import json
+import math
+import os
 import platform
-import shutil
 import sqlite3
 import types
 import typing
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple
@@ -40,19 +46,27 @@ __all__ = [
     "BELIEF_FILE",
     "COLUMNS",
     "DATABASE",
+    "FIGURES",
     "LOG_FILE",
     "META_FILE",
+    "RESULT_FILES",
+    "STILL_SUFFIXES",
+    "VIDEO_SUFFIXES",
     "BeliefLog",
     "ResultsStore",
     "SavedTrial",
     "StoreError",
     "TrialFiles",
     "TrialRow",
+    "check_trial_folder",
     "load_trial",
     "log_folder",
+    "replacing",
     "save_trial",
     "state_names",
     "trial_files",
+    "trial_folder_name",
+    "trial_parameters",
     "trial_summary",
     "versions",
     "video_file",
@@ -67,6 +81,14 @@ META_FILE = "trial.json"
 LOG_FILE = "log.npz"
 #: A trial folder's belief over the hole's position, when its strategy keeps one.
 BELIEF_FILE = "belief.npz"
+#: A trial folder's result files, which a rerun of the same trial replaces (:data:`META_FILE` last).
+RESULT_FILES = (LOG_FILE, BELIEF_FILE, META_FILE)
+#: The folder ``peg-search plot`` draws a trial's, a sweep's or a study's figures into.
+FIGURES = "figures"
+#: File types a video may be written as (``peg-search video``, ``trial --video``).
+VIDEO_SUFFIXES = (".mp4", ".mkv", ".gif")
+#: File types a still frame may be written as (``peg-search video --at``).
+STILL_SUFFIXES = (".png", ".jpg")
 
 #: A trial folder's files, by name, as bytes (what a worker without a shared filesystem returns).
 TrialFiles = dict[str, bytes]
@@ -282,6 +304,14 @@ def trial_summary(result: TrialResult) -> dict[str, Any]:
     return summary
 
 
+def _differing(stored: Any, asked: Any, prefix: str = "") -> list[str]:
+    """Where two JSON values differ: the dotted keys of the nested mappings (``scene.clearance``)."""
+    if isinstance(stored, dict) and isinstance(asked, dict):
+        keys = sorted(set(stored) | set(asked))
+        return [d for k in keys for d in _differing(stored.get(k), asked.get(k), f"{prefix}{k}.")]
+    return [] if stored == asked else [prefix.rstrip(".")]
+
+
 class ResultsStore:
     """Open (or create) the store in ``directory``.
 
@@ -320,8 +350,7 @@ class ResultsStore:
         """Record the sweep's parameters, or refuse if the folder holds a sweep of other ones."""
         row = self._db.execute("SELECT value FROM meta WHERE key = 'params_hash'").fetchone()
         if row is not None and row[0] != params_hash:
-            stored, asked = self.params(), json.loads(json.dumps(params))  # tuples as the lists stored
-            changed = sorted(k for k in set(stored) | set(asked) if stored.get(k) != asked.get(k))
+            changed = _differing(self.params(), json.loads(json.dumps(params)))  # tuples as the lists stored
             raise StoreError(
                 f"{self.directory} holds a sweep with other parameters (differing: {', '.join(changed)}); "
                 "use another --out, or the same parameters to resume"
@@ -425,20 +454,124 @@ def trial_files(result: TrialResult, config: TrialConfig) -> TrialFiles:
     return files
 
 
+def trial_parameters(config: TrialConfig) -> dict[str, Any]:
+    """A trial's parameters as its :data:`META_FILE` holds them (``config``, read back from JSON)."""
+    return dict(json.loads(json.dumps(config.to_dict(), default=float)))
+
+
+def trial_folder_name(config: TrialConfig) -> str:
+    """A folder name unique to a trial's configuration, e.g. ``trial-tilt-dr6.6-theta-137-1a2b3c4d``.
+
+    The method, dr [mm] and theta [deg], then the first 8 hex digits of the SHA-256 of every
+    parameter (:func:`trial_parameters`), so that trials under other conditions never share one.
+    """
+    digest = hashlib.sha256(json.dumps(trial_parameters(config), sort_keys=True).encode()).hexdigest()[:8]
+    return f"trial-{config.method}-dr{config.dr * 1e3:g}-theta{math.degrees(config.theta):g}-{digest}"
+
+
+@contextmanager
+def replacing(path: Path) -> Iterator[Path]:
+    """A temporary sibling of the file ``path`` to write, renamed onto ``path`` at the block's end.
+
+    If the block raises (or is interrupted), the sibling is removed and ``path`` is left as it was:
+    never a truncated file under its final name. The sibling is hidden and keeps ``path``'s suffix,
+    for writers that choose a format by it: ``.NAME.partial-PID.SUFFIX``.
+    """
+    partial = path.with_name(f".{path.stem}.partial-{os.getpid()}{path.suffix}")
+    try:
+        yield partial
+        partial.replace(path)
+    finally:
+        partial.unlink(missing_ok=True)
+
+
+def _written_by_trial(path: Path) -> bool:
+    """Whether an entry of a trial folder is one that peg-search writes there.
+
+    A result file, ``plot``'s figures, a ``video`` or still (by its suffix), or a temporary file
+    of :func:`replacing`.
+    """
+    if path.name == FIGURES:
+        return path.is_dir()
+    pictures = path.suffix.lower() in (*VIDEO_SUFFIXES, *STILL_SUFFIXES)
+    partial = path.name.startswith(".") and ".partial-" in path.name
+    return path.is_file() and (path.name in RESULT_FILES or pictures or partial)
+
+
+def check_trial_folder(directory: Path, parameters: Mapping[str, Any]) -> None:
+    """Refuse a folder that a trial of ``parameters`` (:func:`trial_parameters`) may not write.
+
+    A trial writes into a folder not there yet, an empty one, or an earlier result of the same
+    parameters: its :data:`RESULT_FILES` (replaced), beside the figures and videos that ``plot``
+    and ``video`` drew there (kept, never touched).
+
+    Raises:
+        StoreError: ``directory`` is a file, holds anything else (a sweep's store, a study, files
+            that peg-search does not write into a trial folder), holds a trial of other parameters,
+            or holds a :data:`META_FILE` that cannot be read; the message names the folder and what
+            to do.
+    """
+    if not directory.exists():
+        return
+    if not directory.is_dir():
+        raise StoreError(f"{directory} is a file, not a folder: give the trial's --out a folder")
+    foreign = sorted(p.name for p in directory.iterdir() if not _written_by_trial(p))
+    if foreign:
+        shown = ", ".join(foreign[:4]) + (", ..." if len(foreign) > 4 else "")
+        what = (
+            f"a sweep's store ({DATABASE})"
+            if DATABASE in foreign
+            else f"files a trial does not write ({shown})"
+        )
+        raise StoreError(
+            f"{directory} holds {what}; a trial writes only into a new or empty folder or over an earlier "
+            "result of the same trial: use another --out"
+        )
+    if not (directory / META_FILE).is_file():
+        return  # empty, or a result interrupted before its META_FILE: nothing of another trial
+    try:
+        stored = json.loads((directory / META_FILE).read_bytes())["config"]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise StoreError(
+            f"{directory / META_FILE} is damaged ({type(exc).__name__}: {exc}): delete it, or use another --out"
+        ) from None
+    changed = _differing(stored, json.loads(json.dumps(parameters)))
+    if changed:
+        raise StoreError(
+            f"{directory} holds a trial with other parameters (differing: {', '.join(changed[:6])}); "
+            "use another --out, or delete that trial's files"
+        )
+
+
 def write_files(files: TrialFiles, directory: Path) -> Path:
-    """Write files into a folder atomically: into ``NAME.partial``, then renamed into place."""
-    partial = directory.with_name(directory.name + ".partial")
-    shutil.rmtree(partial, ignore_errors=True)
-    partial.mkdir(parents=True)
-    for name, data in files.items():
-        (partial / name).write_bytes(data)
-    shutil.rmtree(directory, ignore_errors=True)
-    partial.rename(directory)
+    """Write a trial folder's files (:func:`trial_files`) into ``directory``; returns it.
+
+    ``directory`` is checked first (:func:`check_trial_folder`) and made if missing. Its old
+    :data:`META_FILE` is removed, each file is written through :func:`replacing`, a result file the
+    new trial lacks is removed, and :data:`META_FILE` comes last: at every moment the folder holds
+    a whole result or no :data:`META_FILE`. Nothing else in the folder is touched.
+
+    Raises:
+        StoreError: The folder holds something a trial may not replace.
+    """
+    check_trial_folder(directory, json.loads(files[META_FILE])["config"])
+    directory.mkdir(parents=True, exist_ok=True)
+    (directory / META_FILE).unlink(missing_ok=True)
+    for name in RESULT_FILES:  # META_FILE last
+        if name not in files:
+            (directory / name).unlink(missing_ok=True)
+            continue
+        with replacing(directory / name) as partial:
+            partial.write_bytes(files[name])
     return directory
 
 
 def save_trial(result: TrialResult, config: TrialConfig, directory: Path) -> Path:
-    """Write a trial's folder (:func:`trial_files`); returns it."""
+    """Write a trial's folder (:func:`trial_files`, :func:`write_files`); returns it.
+
+    Raises:
+        StoreError: ``directory`` holds something a trial may not replace (:func:`check_trial_folder`).
+    """
     return write_files(trial_files(result, config), directory)
 
 

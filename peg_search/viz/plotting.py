@@ -31,7 +31,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Polygon
 
 from peg_search.errors import PegSearchError
-from peg_search.experiment.storage import DATABASE, ResultsStore, SavedTrial, load_trial
+from peg_search.experiment.storage import DATABASE, FIGURES, ResultsStore, SavedTrial, load_trial, replacing
 from peg_search.strategies import STRATEGIES
 
 __all__ = [
@@ -73,11 +73,17 @@ class PlotError(PegSearchError, ValueError):
 
 
 def _save(fig: Figure, directory: Path, name: str) -> list[Path]:
-    directory.mkdir(parents=True, exist_ok=True)
+    """Save a figure as ``directory/name.png`` and ``.pdf``, each under a temporary name renamed into place."""
     paths = [directory / f"{name}.png", directory / f"{name}.pdf"]
-    for path in paths:
-        fig.savefig(path, dpi=150, bbox_inches="tight")
-    plt.close(fig)
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+        for path in paths:
+            with replacing(path) as partial:
+                fig.savefig(partial, dpi=150, bbox_inches="tight")
+    except OSError as exc:
+        raise PlotError(f"cannot write the figures into {directory}: {exc.strerror or exc}") from None
+    finally:
+        plt.close(fig)
     return paths
 
 
@@ -441,13 +447,13 @@ def plot_folder(folders: Sequence[Path], belief_panels: int = 12) -> list[Path]:
     if not folders:
         raise PlotError("give a trial folder, several trial folders, a sweep folder or a study folder")
     if len(folders) == 1 and (folders[0] / "study.json").is_file():
-        return plot_study(folders[0], folders[0] / "figures")
+        return plot_study(folders[0], folders[0] / FIGURES)
     if len(folders) == 1 and (folders[0] / DATABASE).is_file():
-        return plot_sweep(folders[0], folders[0] / "figures")
+        return plot_sweep(folders[0], folders[0] / FIGURES)
     trials = [load_trial(f) for f in folders]
     if len(trials) == 1:
-        return plot_trial(trials[0], folders[0] / "figures", belief_panels)
-    paths = plot_trials(trials, folders[0] / "figures")
+        return plot_trial(trials[0], folders[0] / FIGURES, belief_panels)
+    paths = plot_trials(trials, folders[0] / FIGURES)
     for trial in trials:
-        paths += plot_trial(trial, trial.folder / "figures", belief_panels)
+        paths += plot_trial(trial, trial.folder / FIGURES, belief_panels)
     return paths

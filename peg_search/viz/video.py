@@ -15,6 +15,7 @@ works if set by hand).
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -27,7 +28,14 @@ import mujoco
 import numpy as np
 
 from peg_search.errors import InvalidParameterError, PegSearchError
-from peg_search.experiment.storage import ResultsStore, trial_files, video_file
+from peg_search.experiment.storage import (
+    STILL_SUFFIXES,
+    VIDEO_SUFFIXES,
+    ResultsStore,
+    replacing,
+    trial_files,
+    video_file,
+)
 from peg_search.experiment.sweep import SweepConfig, video_keys
 from peg_search.experiment.trial import TrialConfig, TrialResult, run_trial
 from peg_search.sim.model import load_scene
@@ -53,6 +61,7 @@ __all__ = [
     "render_sweep_videos",
     "replay_still",
     "replay_video",
+    "write_still",
     "write_video",
 ]
 
@@ -61,11 +70,6 @@ __all__ = [
 KEY_LIGHT_CUTOFF = 8.0
 #: Opacity of the peg in the close-up, so that the axis lines inside it show [-].
 PEG_ALPHA_CLOSEUP = 0.25
-
-
-#: File types a video may be written as, and a still.
-VIDEO_SUFFIXES = (".mp4", ".mkv", ".gif")
-STILL_SUFFIXES = (".png", ".jpg")
 
 
 class VideoError(PegSearchError):
@@ -303,6 +307,10 @@ class VideoStats(NamedTuple):
 def write_video(trial: SavedTrial, path: Path, options: VideoOptions | None = None) -> VideoStats:
     """Render a saved trial's video to ``path`` (``.mp4``, or ``.gif``).
 
+    The video is written under a temporary name beside ``path`` and renamed onto it at the end
+    (:func:`~peg_search.experiment.storage.replacing`): an interrupted render leaves no truncated
+    ``path``, and an earlier file there stays until the new one is whole.
+
     Raises:
         VideoError: Rendering is unavailable or the file could not be written.
     """
@@ -315,12 +323,18 @@ def write_video(trial: SavedTrial, path: Path, options: VideoOptions | None = No
     count, render, encode = 0, 0.0, 0.0
     with TrialPictures(ReplayTrack.from_saved(trial), options) as pictures:
         try:
-            with imageio.get_writer(path, fps=options.fps, macro_block_size=1) as writer:
+            # closing(): imageio's own context leaves ffmpeg running, still writing, after an error
+            with (
+                replacing(path) as partial,
+                contextlib.closing(
+                    imageio.get_writer(partial, fps=options.fps, macro_block_size=1)
+                ) as writer,
+            ):
                 for instant in pictures.track.frame_times(options.fps, options.speed):
                     t0 = time.perf_counter()
                     _, image = pictures.frame(float(instant))
                     t1 = time.perf_counter()
-                    writer.append_data(image)  # type: ignore[attr-defined]
+                    writer.append_data(image)
                     render, encode, count = render + t1 - t0, encode + time.perf_counter() - t1, count + 1
         except (OSError, ValueError, RuntimeError) as exc:
             raise VideoError(f"could not write {path}: {exc}") from None
@@ -339,14 +353,28 @@ def replay_video(run_dir: Path, path: Path, options: VideoOptions | None = None)
 
 def replay_still(run_dir: Path, time: float, path: Path, options: VideoOptions | None = None) -> FrameSample:
     """Write the frame at ``time`` [s] of the trial in ``run_dir`` as a PNG; returns what it shows."""
+    return write_still(load_trial(run_dir), time, path, options)
+
+
+def write_still(
+    trial: SavedTrial, time: float, path: Path, options: VideoOptions | None = None
+) -> FrameSample:
+    """Write the frame at ``time`` [s] of a saved trial as a PNG (or JPEG); returns what it shows.
+
+    Written like :func:`write_video`'s videos: under a temporary name, renamed onto ``path``.
+
+    Raises:
+        VideoError: Rendering is unavailable or the file could not be written.
+    """
     from PIL import Image
 
     _check_suffix(path, STILL_SUFFIXES)
-    with TrialPictures(ReplayTrack.from_saved(load_trial(run_dir)), options) as pictures:
+    with TrialPictures(ReplayTrack.from_saved(trial), options) as pictures:
         sample, image = pictures.frame(time)
     path.parent.mkdir(parents=True, exist_ok=True)
     try:
-        Image.fromarray(image).save(path, optimize=True)
+        with replacing(path) as partial:
+            Image.fromarray(image).save(partial, optimize=True)
     except (OSError, ValueError) as exc:
         raise VideoError(f"could not write {path}: {exc}") from None
     return sample
@@ -361,10 +389,10 @@ def render_sweep_videos(
     """Render the videos of a sweep's chosen trials (``config.video_every``) from their logs.
 
     Called once the sweep's trials are done, in this process, so that it slows none of them. Each
-    video goes to :func:`~peg_search.experiment.storage.video_file` (written as ``NAME.partial.mp4``,
-    renamed into place); one already there is kept, so a rerun renders only what is missing. A
-    chosen trial without a log folder (stored with ``--no-logs`` before videos were asked for) has
-    none.
+    video goes to :func:`~peg_search.experiment.storage.video_file` (written under a temporary name,
+    renamed into place, :func:`write_video`); one already there is kept, so a rerun renders only what
+    is missing. A chosen trial without a log folder (stored with ``--no-logs`` before videos were
+    asked for) has none.
 
     Args:
         config: The sweep (:func:`~peg_search.experiment.sweep.video_keys` chooses the trials).
@@ -383,9 +411,7 @@ def render_sweep_videos(
         if not path.is_file():
             if row is None or row.log_dir is None or not Path(row.log_dir).is_dir():
                 continue
-            partial = path.with_name(f"{path.stem}.partial{path.suffix}")
-            write_video(load_trial(Path(row.log_dir)), partial, options)
-            partial.replace(path)
+            write_video(load_trial(Path(row.log_dir)), path, options)
             if on_video is not None:
                 on_video(path)
         paths.append(path)
