@@ -106,6 +106,25 @@ BackendOption = Annotated[str, typer.Option(help="Where trials run: local proces
 AddressOption = Annotated[
     str | None, typer.Option(help="Ray cluster: auto or HOST:PORT (default: start a local one).")
 ]
+GridOption = Annotated[
+    str,
+    typer.Option(
+        help="The displacements: paper (its --radii x --angles grid) or random (a held-out set: --n draws "
+        "uniform over the area of the same annulus, each trial with its own seed, from --grid-seed)."
+    ),
+]
+GridSeedOption = Annotated[
+    int | None,
+    typer.Option(
+        "--grid-seed",
+        help="--grid random: seed of the draws and their trials' seeds [default: 0].",
+        show_default=False,
+    ),
+]
+DrawsOption = Annotated[
+    int | None,
+    typer.Option("--n", help="--grid random: how many displacements it draws (needed).", show_default=False),
+]
 
 
 @contextlib.contextmanager
@@ -428,8 +447,19 @@ def bench(
 @with_condition_options
 def sweep(
     methods: MethodsOption = "tilt,spiral",
-    radii: Annotated[int, typer.Option(help="Number of dr values.")] = 10,
-    angles: Annotated[int, typer.Option(help="Number of theta values in [-pi, pi], both ends.")] = 60,
+    grid: GridOption = "paper",
+    grid_seed: GridSeedOption = None,
+    n: DrawsOption = None,
+    radii: Annotated[
+        int | None, typer.Option(help="Number of dr values (--grid paper) [default: 10].", show_default=False)
+    ] = None,
+    angles: Annotated[
+        int | None,
+        typer.Option(
+            help="Number of theta values in [-pi, pi], both ends (--grid paper) [default: 60].",
+            show_default=False,
+        ),
+    ] = None,
     dr_min: Annotated[
         float | None,
         typer.Option(
@@ -468,7 +498,7 @@ def sweep(
     strategy_options: dict[str, Any] | None = None,
     condition_options: dict[str, Any] | None = None,
 ) -> None:
-    """Run (or resume) the paper's displacement sweep for each method, then print Table I."""
+    """Run (or resume) the paper's displacement sweep (or a random held-out set) for each method, then Table I."""
     from peg_search.cli.flags import sweep_config
     from peg_search.experiment.report import markdown, write_table_i
     from peg_search.experiment.sweep import run_sweep
@@ -479,7 +509,8 @@ def sweep(
         methods=methods, radii=radii, angles=angles, dr_min_mm=dr_min, dr_max_mm=dr_max, workers=workers,
         time_limit_s=time_limit, clearance_mm=clearance, logs=logs, q_noise=q_noise, dq_noise=dq_noise,
         tau_noise=tau_noise, strategy_options=strategy_options, condition_options=condition_options,
-        robot=robot, peg_shape_name=peg_shape, peg_size=peg_size, video_every=video_every,
+        robot=robot, peg_shape_name=peg_shape, peg_size=peg_size, video_every=video_every, grid=grid,
+        grid_seed=grid_seed, n=n,
     )  # fmt: skip
     with SweepProgress(console) as progress, _resumable(out):
         store = run_sweep(
@@ -501,8 +532,22 @@ def study(
     ],
     levels: Annotated[str, typer.Option(help="Comma-separated levels, in the axis flag's unit.")],
     methods: MethodsOption = "tilt,spiral",
-    radii: Annotated[int, typer.Option(help="Number of dr values of the subgrid.")] = 10,
-    angles: Annotated[int, typer.Option(help="Number of theta values of the subgrid in [-pi, pi].")] = 12,
+    grid: GridOption = "paper",
+    grid_seed: GridSeedOption = None,
+    n: DrawsOption = None,
+    radii: Annotated[
+        int | None,
+        typer.Option(
+            help="Number of dr values of the subgrid (--grid paper) [default: 10].", show_default=False
+        ),
+    ] = None,
+    angles: Annotated[
+        int | None,
+        typer.Option(
+            help="Number of theta values of the subgrid in [-pi, pi] (--grid paper) [default: 12].",
+            show_default=False,
+        ),
+    ] = None,
     workers: WorkersOption = None,
     time_limit: EachTimeLimitOption = 150.0,
     clearance: ClearanceOption = 1.0,
@@ -525,7 +570,7 @@ def study(
 
     AXIS is any flag of the scene, the sensors or the reality conditions without its dashes
     (clearance, tau-noise, joint-friction, hole-tilt, ...), or preset (levels: preset names). The
-    other flags set what every level shares.
+    other flags set what every level shares, --grid random's draws too.
     """
     from peg_search.cli.flags import study_config
     from peg_search.experiment.report import write_study_table
@@ -536,7 +581,7 @@ def study(
         axis, levels, methods=methods, radii=radii, angles=angles, workers=workers, time_limit_s=time_limit,
         clearance_mm=clearance, logs=logs, q_noise=q_noise, dq_noise=dq_noise, tau_noise=tau_noise,
         strategy_options=strategy_options, condition_options=condition_options, robot=robot,
-        peg_shape_name=peg_shape, peg_size=peg_size,
+        peg_shape_name=peg_shape, peg_size=peg_size, grid=grid, grid_seed=grid_seed, n=n,
     )  # fmt: skip
     with SweepProgress(console) as progress, _resumable(out):
         run_study(

@@ -34,9 +34,12 @@ from peg_search.validation import Bound, bound_of
 __all__ = [
     "CONDITION_FLAGS",
     "FLAGS",
+    "STUDY_GRID",
+    "SWEEP_GRID",
     "Flag",
     "checked",
     "conditions_from_flags",
+    "grid_keywords",
     "output_file",
     "output_folder",
     "peg_shape",
@@ -109,6 +112,9 @@ FLAGS: tuple[Flag, ...] = (
     Flag("--time-limit", SweepConfig, "time_limit", 1.0, "s"),
     Flag("--seed", SweepConfig, "seed"),
     Flag("--video-every", SweepConfig, "video_every"),
+    Flag("--grid", SweepConfig, "grid"),
+    Flag("--grid-seed", SweepConfig, "grid_seed"),
+    Flag("--n", SweepConfig, "n"),
 )
 
 
@@ -345,6 +351,58 @@ def peg_shape(shape: str = "round", size: str | None = None) -> dict[str, Any]:
     return {"peg_shape": shape, "peg_size": widths * 2 if shape == "square" else widths}  # a side twice
 
 
+#: ``--grid``'s bound: the sweep's own field's.
+_GRID_BOUND = bound_of(SweepConfig, "grid") or Bound()
+#: ``--n``'s bound under ``--grid random``: the sweep's own field's, which needs a value there.
+_DRAWS_BOUND = dataclasses.replace(
+    bound_of(SweepConfig, "n") or Bound(), optional=False, note="how many --grid random draws; needed"
+)
+#: The paper's grid that ``sweep`` runs without ``--radii`` and ``--angles``, and ``study``'s subgrid.
+SWEEP_GRID, STUDY_GRID = (10, 60), (10, 12)
+
+
+def grid_keywords(
+    grid: str = "paper",
+    grid_seed: int | None = None,
+    n: int | None = None,
+    radii: int | None = None,
+    angles: int | None = None,
+    paper: tuple[int, int] = SWEEP_GRID,
+) -> dict[str, Any]:
+    """``SweepConfig``'s grid keywords from ``--grid``, ``--grid-seed``, ``--n``, ``--radii``, ``--angles``.
+
+    Args:
+        grid: ``--grid``, one of :data:`~peg_search.experiment.sweep.GRIDS`.
+        grid_seed: ``--grid-seed``, the random grid's (None: 0).
+        n: ``--n``, the random grid's draws; it needs them.
+        radii: ``--radii``, the paper grid's (None: ``paper``'s).
+        angles: ``--angles``, the paper grid's (None: ``paper``'s).
+        paper: The paper grid's (radii, angles) where neither flag is given.
+
+    Raises:
+        InvalidParameterError: An unknown grid, a random one without ``--n``, or a flag of the other
+            grid (refused, never ignored); the message names the flag. Values out of range are the
+            config's to refuse.
+    """
+    _GRID_BOUND.check("--grid", grid)
+    if grid == "random":
+        given = {"--radii": radii, "--angles": angles}
+        other = "nothing with --grid random, which draws --n displacements instead of the paper's grid"
+    else:
+        given = {"--grid-seed": grid_seed, "--n": n}
+        other = f"nothing with --grid {grid}: only --grid random takes it"
+    for flag, value in given.items():
+        if value is not None:
+            raise InvalidParameterError(flag, value, other)
+    if grid != "random":
+        return {
+            "radii": paper[0] if radii is None else radii,
+            "angles": paper[1] if angles is None else angles,
+        }
+    _DRAWS_BOUND.check("--n", n)
+    return {"grid": grid, "grid_seed": 0 if grid_seed is None else grid_seed, "n": n}
+
+
 def _build(given: Mapping[str, Any], make: Callable[[], T]) -> T:
     with flag_errors(given):
         return make()
@@ -440,8 +498,8 @@ def trial_config(
 def sweep_config(
     *,
     methods: str = "tilt,spiral",
-    radii: int = 10,
-    angles: int = 60,
+    radii: int | None = None,
+    angles: int | None = None,
     dr_min_mm: float | None = None,
     dr_max_mm: float | None = None,
     workers: int | None = None,
@@ -457,13 +515,17 @@ def sweep_config(
     video_every: int | None = None,
     peg_shape_name: str = "round",
     peg_size: str | None = None,
+    grid: str = "paper",
+    grid_seed: int | None = None,
+    n: int | None = None,
+    paper_grid: tuple[int, int] = SWEEP_GRID,
 ) -> SweepConfig:
     """A :class:`SweepConfig` from the ``peg-search sweep`` flags.
 
     Args:
         methods: ``--methods``, comma-separated strategy names.
-        radii: ``--radii``.
-        angles: ``--angles``.
+        radii: ``--radii``, the paper grid's (None: ``paper_grid``'s).
+        angles: ``--angles``, the paper grid's (None: ``paper_grid``'s).
         dr_min_mm: ``--dr-min`` [mm]; None: the paper's 6.67 mm scaled to the peg
             (:func:`~peg_search.experiment.sweep.paper_dr_range`).
         dr_max_mm: ``--dr-max`` [mm]; None: the paper's 15 mm scaled to the peg.
@@ -481,9 +543,14 @@ def sweep_config(
         video_every: ``--video-every`` (None: no videos).
         peg_shape_name: ``--peg-shape`` (:func:`peg_shape`).
         peg_size: ``--peg-size`` as typed (:func:`peg_shape`).
+        grid: ``--grid`` (:func:`grid_keywords`).
+        grid_seed: ``--grid-seed``, the random grid's (None: 0).
+        n: ``--n``, the random grid's number of draws.
+        paper_grid: The paper grid's (radii, angles) without ``--radii`` and ``--angles``.
 
     Raises:
-        InvalidParameterError: A value is out of range; the message names the flag.
+        InvalidParameterError: A value is out of range, or a flag is of the other grid; the message
+            names the flag.
         UnknownNameError: A method or the robot is not registered; the message lists every
             registered one.
     """
@@ -493,9 +560,11 @@ def sweep_config(
     given = {"--robot": robot, "--methods": methods, "--radii": radii, "--angles": angles, "--dr-min": dr_min_mm,
              "--dr-max": dr_max_mm, "--workers": workers, "--time-limit": time_limit_s,
              "--clearance": clearance_mm, "--peg-shape": peg_shape_name, "--peg-size": peg_size,
-             "--video-every": video_every, **conditions_given, **options}  # fmt: skip
+             "--video-every": video_every, "--grid": grid, "--grid-seed": grid_seed, "--n": n,
+             **conditions_given, **options}  # fmt: skip
 
     def make() -> SweepConfig:
+        displacements = grid_keywords(grid, grid_seed, n, radii, angles, paper_grid)
         for name in names:
             STRATEGIES.entry(name, "--methods entry")
         conditions, noise, friction = conditions_from_flags(conditions_given)
@@ -505,7 +574,7 @@ def sweep_config(
         dr_min = paper_min if dr_min_mm is None else dr_min_mm * 1e-3
         dr_max = paper_max if dr_max_mm is None else dr_max_mm * 1e-3
         return SweepConfig(
-            methods=names, radii=radii, angles=angles, dr_min=dr_min, dr_max=dr_max, scene=scene,
+            methods=names, **displacements, dr_min=dr_min, dr_max=dr_max, scene=scene,
             time_limit=time_limit_s,
             workers=workers if workers is not None else (os.cpu_count() or 1), logs=logs,
             noise=noise, conditions=conditions, video_every=video_every,
@@ -569,13 +638,15 @@ def study_config(axis: str, levels: str, **sweep_flags: Any) -> StudyConfig:
         axis: ``AXIS``, a name of :func:`study_axes`.
         levels: ``--levels``, comma-separated numbers in the axis flag's unit.
         **sweep_flags: The sweep's flags, as :func:`sweep_config` takes them (the axis's own flag
-            is overridden by each level).
+            is overridden by each level); the paper's grid defaults to the subgrid
+            :data:`STUDY_GRID`, and a random one (``grid="random"``) is shared by every level.
 
     Raises:
         UnknownNameError: ``axis`` is not one of :func:`study_axes`.
         InvalidParameterError: A level is not a number, or not allowed for the axis; the message
             names ``--levels``.
     """
+    sweep_flags = {"paper_grid": STUDY_GRID, **sweep_flags}
     axes = study_axes()
     labels = tuple(x.strip() for x in levels.split(",") if x.strip())
     if axis == "preset":

@@ -2,7 +2,8 @@
 
 A study varies one field of the sweep's configuration (the clearance, the sensor noise, a
 condition) over a list of levels and runs, for each level, a sweep of its own over a subgrid of the
-paper's displacements (default 10 radii x 12 angles) into ``DIR/<axis>=<level>/``: each level has
+paper's displacements (default 10 radii x 12 angles), or over one random held-out set that every
+level shares (the sweep's ``grid="random"``), into ``DIR/<axis>=<level>/``: each level has
 the sweep's resumable store, so a study resumes after Ctrl-C or kill -9 like a sweep, trial by
 trial. ``DIR/study.json`` names the axis and its levels; :func:`study_table` gives, per method and
 level, n, successes, the 95 % Wilson interval and the paper's metrics.
@@ -90,7 +91,8 @@ def level_sweep(study: StudyConfig, level: Any) -> SweepConfig:
 
     Two adjustments keep every level the same experiment at another value: a blind strategy's
     pitch stays below the clearance (at most 0.8 of it, today's ratio at 1 mm), so that it cannot
-    pass over the hole; and on the peg-radius axis the displacement range scales with the peg.
+    pass over the hole; and on the peg-radius axis the displacement range scales with the peg (a
+    random grid's draws with it: the same draws, scaled).
     """
     if study.path:
         head, *rest = study.path
@@ -113,7 +115,14 @@ def level_sweep(study: StudyConfig, level: Any) -> SweepConfig:
 def _describe(study: StudyConfig) -> dict[str, Any]:
     return {"axis": study.axis, "path": list(study.path), "unit": study.unit, "labels": list(study.labels),
             "levels": [_jsonable(v) for v in study.levels], "methods": list(study.sweep.methods),
-            "radii": study.sweep.radii, "angles": study.sweep.angles}  # fmt: skip
+            **_grid_description(study.sweep)}  # fmt: skip
+
+
+def _grid_description(sweep: SweepConfig) -> dict[str, Any]:
+    """The displacements every level shares: the paper's subgrid, or the random grid's seed and draws."""
+    if sweep.grid == "random":
+        return {"grid": "random", "grid_seed": sweep.grid_seed, "n": sweep.n}
+    return {"radii": sweep.radii, "angles": sweep.angles}
 
 
 def _jsonable(value: Any) -> Any:

@@ -1,4 +1,4 @@
-"""The sweep runner: the paper's displacement grid for each method, in parallel, resumable.
+"""The sweep runner: the paper's displacement grid (or a random held-out set) for each method, in parallel, resumable.
 
 Every finished trial is written at once to the folder's :class:`~peg_search.experiment.storage.ResultsStore`
 by this (the main) process; a backend (:mod:`peg_search.experiment.backends`: worker processes
@@ -11,23 +11,20 @@ backend (the local one retries it once first).
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import json
-import math
 import os
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
-
-import numpy as np
+from typing import Any, ClassVar
 
 from peg_search.control.fsm import FsmConfig
 from peg_search.control.sensing import SensorNoise
 from peg_search.errors import InvalidParameterError, UnknownNameError
 from peg_search.experiment.backends import Backend, make_backend
 from peg_search.experiment.conditions import Conditions
+from peg_search.experiment.displacements import Displacement, paper_displacements, random_displacements
 from peg_search.experiment.storage import ResultsStore, TrialRow, log_folder, write_files
 from peg_search.experiment.trial import TrialConfig, check_strategy_for_scene, strategy_parameters
 from peg_search.experiment.worker import SweepTask, TaskOutput
@@ -37,19 +34,23 @@ from peg_search.strategies import STRATEGIES
 from peg_search.validation import BOUND_KEY, Bound, bounded, validate
 
 __all__ = [
-    "PAPER_DR_RANGE_MM", "PAPER_PEG_RADIUS", "SweepConfig", "grid", "paper_dr_range", "run_sweep", "video_keys",
+    "GRIDS", "PAPER_DR_RANGE_MM", "PAPER_PEG_RADIUS", "SweepConfig", "displacements", "grid", "paper_dr_range",
+    "run_sweep", "video_keys",
 ]  # fmt: skip
+
+#: The displacement sets a sweep runs: the paper's grid, or random draws over its annulus (held out).
+GRIDS = ("paper", "random")
 
 
 @dataclass(frozen=True)
 class SweepConfig:
-    """A sweep: methods times the displacement grid of the paper (Sec. VI-A).
+    """A sweep: methods times a set of displacements, the paper's grid (Sec. VI-A) or random draws.
 
     Attributes:
         methods: Strategy names, run in this order.
-        radii: Number of dr values, evenly from ``dr_min`` to ``dr_max`` [-].
+        radii: Number of dr values, evenly from ``dr_min`` to ``dr_max`` (the paper's grid only) [-].
         angles: Number of theta values, ``numpy.linspace(-pi, pi, angles)`` (both ends, as the
-            paper's grid) [-].
+            paper's grid; the paper's grid only) [-].
         dr_min: Smallest |e| [m].
         dr_max: Largest |e| [m].
         scene: Geometry and contact parameters.
@@ -58,7 +59,8 @@ class SweepConfig:
         noise: Sensor noise of every trial.
         strategies: Each method's strategy config (its own dataclass); a method not named here runs
             with its defaults.
-        seed: Seed of each trial [-].
+        seed: Seed of each trial of the paper's grid; 0 with the random one, whose trials each
+            draw their own from ``grid_seed`` [-].
         workers: Worker processes [-].
         logs: Whether each trial's log is written beside the store.
         conditions: Reality conditions of every trial; the default is the ideal world.
@@ -66,7 +68,18 @@ class SweepConfig:
             order (the first, the (N+1)-th, ...; :func:`video_keys`), from its log once the sweep's
             trials are done (:func:`peg_search.viz.video.render_sweep_videos`); those trials keep
             their logs without ``logs`` too. None renders none [-].
+        grid: The displacements (:data:`GRIDS`): ``"paper"``, ``radii`` x ``angles``; or
+            ``"random"``, ``n`` drawn uniformly over the area of the annulus from ``dr_min`` to
+            ``dr_max``, each trial with its own seed
+            (:func:`~peg_search.experiment.displacements.random_displacements`), stored as
+            (method, draw index, 0).
+        grid_seed: Seed of the random grid's draws and trial seeds; 0 with the paper's [-].
+        n: Number of the random grid's draws; None with the paper's [-].
     """
+
+    #: Fields added after sweeps were stored, left out of :meth:`experiment` at their defaults
+    #: (as the strategies' ``later_fields``), so that the paper grid's hash stays what it was.
+    later_fields: ClassVar[tuple[str, ...]] = ("grid", "grid_seed", "n")
 
     methods: tuple[str, ...] = ("tilt", "spiral")
     radii: int = bounded(10, low=1, integer=True)
@@ -85,6 +98,9 @@ class SweepConfig:
     logs: bool = True
     conditions: Conditions = field(default_factory=Conditions)
     video_every: int | None = bounded(None, low=1, integer=True, optional=True)
+    grid: str = bounded("paper", choices=GRIDS)
+    grid_seed: int = bounded(0, low=0, integer=True)
+    n: int | None = bounded(None, low=1, integer=True, optional=True)
 
     def __post_init__(self) -> None:
         known = ", ".join(sorted(STRATEGIES))
@@ -100,6 +116,7 @@ class SweepConfig:
                 owner=SweepConfig,
             )  # fmt: skip
         validate(self)
+        self._check_grid()
         overlap = self.scene.overlap_reach()  # the least over the grid's every direction
         for name in ("dr_min", "dr_max"):
             low = self.dr_min if name == "dr_max" else 0.0
@@ -109,15 +126,32 @@ class SweepConfig:
             check_strategy_for_scene(config, self.scene)
         joint_friction(robot_named(self.scene.robot), self.conditions.world.joint_friction, WorldConditions)
 
+    def _check_grid(self) -> None:
+        """Refuse a field of the other grid away from its default, and a random grid without ``n``."""
+        if self.grid == "random" and self.n is None:
+            raise InvalidParameterError(
+                "n", None, "an integer >= 1 with grid 'random' (its draws)", owner=SweepConfig
+            )
+        others = {"paper": (("n", None), ("grid_seed", 0)), "random": (("seed", 0),)}[self.grid]
+        for name, default in others:
+            value = getattr(self, name)
+            if value != default:
+                raise InvalidParameterError(
+                    name, value, f"{default} with grid {self.grid!r}", owner=SweepConfig
+                )
+
     def experiment(self) -> dict[str, Any]:
         """What defines the trials' results (not the methods, workers, logs or videos), as JSON values.
 
         Ideal ``conditions`` are left out, so that sweeps stored before conditions existed keep
-        their hash.
+        their hash, and so are the fields of the paper's grid in a random one.
         """
-        d = without_later_defaults(dataclasses.asdict(self))
+        d = without_later_defaults(strategy_parameters(self))  # less later_fields at their defaults
         for key in ("methods", "workers", "logs", "video_every"):
             d.pop(key)
+        if self.grid == "random":
+            for key in ("radii", "angles", "seed"):
+                d.pop(key)
         if d["scene"]["robot"] == DEFAULT_ROBOT:
             # The robot field came after the committed sweeps; with its default it is left out,
             # so that their experiment hash (tests/test_results.py) stays what it was.
@@ -152,20 +186,32 @@ def paper_dr_range(scene: SceneConfig) -> tuple[float, float]:
     return PAPER_DR_RANGE_MM[0] * ratio * 1e-3, PAPER_DR_RANGE_MM[1] * ratio * 1e-3
 
 
+def displacements(config: SweepConfig) -> list[tuple[int, int, Displacement]]:
+    """The sweep's displacements with their keys in the store, (i_r, i_theta, displacement), in order.
+
+    The paper's grid: radius by radius, angle by angle, keyed by the two indices. A random grid:
+    draw by draw, keyed (draw index, 0), since its draws have no radius or angle of a grid.
+    """
+    if config.grid == "random":
+        assert config.n is not None  # SweepConfig refuses a random grid without n
+        drawn = random_displacements(config.grid_seed, config.n, config.dr_min, config.dr_max)
+        return [(k, 0, d) for k, d in enumerate(drawn)]
+    cases = paper_displacements(config.radii, config.angles, config.dr_min, config.dr_max, config.seed)
+    return [(*divmod(k, config.angles), d) for k, d in enumerate(cases)]
+
+
 def grid(config: SweepConfig) -> Iterator[SweepTask]:
-    """Every trial of the sweep, method by method, radius by radius, angle by angle (no logs)."""
-    radii = np.linspace(config.dr_min, config.dr_max, config.radii)
-    angles = np.linspace(-math.pi, math.pi, config.angles)
+    """Every trial of the sweep, method by method, in :func:`displacements`' order (no logs)."""
     params_hash = config.experiment_hash()
+    cases = displacements(config)
     for method in config.methods:
-        for i_r, dr in enumerate(radii):
-            for i_theta, theta in enumerate(angles):
-                trial = TrialConfig(
-                    method=method, dr=float(dr), theta=float(theta), scene=config.scene, fsm=config.fsm,
-                    time_limit=config.time_limit, seed=config.seed, noise=config.noise,
-                    strategy=config.strategies.get(method), conditions=config.conditions,
-                )  # fmt: skip
-                yield SweepTask(method, i_r, i_theta, trial, params_hash)
+        for i_r, i_theta, case in cases:
+            trial = TrialConfig(
+                method=method, dr=case.dr, theta=case.theta, scene=config.scene, fsm=config.fsm,
+                time_limit=config.time_limit, seed=case.seed, noise=config.noise,
+                strategy=config.strategies.get(method), conditions=config.conditions,
+            )  # fmt: skip
+            yield SweepTask(method, i_r, i_theta, trial, params_hash)
 
 
 def video_keys(config: SweepConfig) -> list[tuple[str, int, int]]:
