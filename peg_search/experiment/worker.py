@@ -62,7 +62,11 @@ class TaskOutput(NamedTuple):
     files: TrialFiles | None = None
 
 
+#: A worker's rigs, by what they are built from; the most recently built few only (a random grid
+#: gives every trial its own seed, hence its own rig of about 2 MB).
 _RIGS: dict[tuple[SceneConfig, SensorNoise, Conditions, int], Rig] = {}
+#: How many rigs a worker keeps [-].
+MAX_RIGS = 4
 
 
 def error_row(task: SweepTask, reason: str, versions: str | None = None) -> TrialRow:
@@ -90,6 +94,8 @@ def run_task(task: SweepTask, return_files: bool = False) -> TaskOutput:
         rig_key = (config.scene, config.noise, config.conditions, config.seed)  # seed: model error's signs
         rig = _RIGS.get(rig_key)
         if rig is None:
+            while len(_RIGS) >= MAX_RIGS:
+                del _RIGS[next(iter(_RIGS))]  # the oldest
             rig = _RIGS[rig_key] = Rig.build(config.scene, config.noise, config.seed, config.conditions)
         result = run_trial(config, rig)
         row = TrialRow.from_result(
