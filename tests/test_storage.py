@@ -164,7 +164,7 @@ def test_a_rerun_replaces_the_result_and_keeps_the_pictures_drawn_beside_it(tmp_
         ("sweep", "a sweep's store (results.sqlite)"),
         ("study", "files a trial does not write (study.json)"),
         ("other", "other parameters (differing: dr, time_limit)"),
-        ("damaged", "trial.json is damaged"),
+        ("damaged", "trial.json is unreadable (JSONDecodeError"),
     ],
 )
 def test_a_folder_that_holds_anything_else_is_refused_and_left_untouched(
@@ -228,3 +228,23 @@ def test_figures_that_cannot_be_written_are_one_line_and_exit_code_2(tmp_path, f
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and "cannot write the figures" in lines[0] and str(folder / "figures") in lines[0]
     assert (folder / "figures").read_text() == "mine"
+
+
+@pytest.mark.parametrize(("name", "kind"), [("log.npz", "BadZipFile"), ("trial.json", "JSONDecodeError")])
+def test_a_damaged_trial_file_is_one_line_naming_it_and_exit_code_2(
+    tmp_path, fake_result, capsys, name, kind
+):
+    from peg_search.cli import main
+
+    folder = save_trial(fake_result(), TrialConfig(dr=0.0066, theta=0.1), tmp_path / "trial")
+    data = (folder / name).read_bytes()
+    (folder / name).write_bytes(data[: len(data) // 2])  # truncated, as by a full disk or a cut copy
+    with pytest.raises(StoreError, match=re.escape(f"{folder / name} is unreadable ({kind}")):
+        load_trial(folder)
+    assert main(["plot", str(folder)]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert (
+        len(lines) == 1
+        and f"{folder / name} is unreadable ({kind}" in lines[0]
+        and "run the trial again" in lines[0]
+    )

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import csv
 import json
 import os
+import shutil
 import signal
 import sqlite3
 import subprocess
@@ -14,7 +16,9 @@ import pytest
 
 from peg_search.cli import main
 from peg_search.cli.flags import study_config
-from peg_search.experiment.study import level_sweep, study_table
+from peg_search.experiment.backends import Backend
+from peg_search.experiment.storage import DATABASE, TrialRow
+from peg_search.experiment.study import STUDY_FILE, level_sweep, run_study, study_table
 
 #: A tiny study: 2 levels x tilt x 1 radius x 3 angles, short trials.
 SMALL = ["--levels", "0.6,1.0", "--methods", "tilt", "--radii", "1", "--angles", "3", "--time-limit", "20",
@@ -137,3 +141,64 @@ def test_bad_study_input_is_one_line_and_exit_code_2(args, needle, tmp_path, cap
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: ") and needle in lines[0], lines
     assert not (tmp_path / "s").exists()
+
+
+class _Nothing(Backend):
+    """Runs no trial: the study's folders and stores are made, the rows come from the test."""
+
+    def run(self, tasks, store_output):
+        pass
+
+
+def _fake_study(out):
+    """A study of clearance 0.6 and 1.0 mm made through the study's own code, two stored rows a level."""
+    study = study_config("clearance", "0.6,1.0", methods="tilt", radii=1, angles=2, workers=1)
+    for _, store in run_study(study, out, backend=_Nothing()):
+        for i_theta in range(2):
+            store.add(TrialRow(method="tilt", i_r=0, i_theta=i_theta, dr_mm=7.0, theta_deg=0.0, outcome="success",
+                               reason="inserted", success=True, search_time_s=5.0, search_length_cm=1.0,
+                               cycle_time_s=9.0, direction_error_deg=0.5, params_hash="h"))  # fmt: skip
+        store.close()
+    return out
+
+
+@pytest.mark.parametrize(
+    ("damage", "reason"), [("deleted", "no results.sqlite"), ("garbled", "results.sqlite unreadable")]
+)
+def test_a_level_without_results_fails_the_report_unless_allowed_then_is_marked(
+    tmp_path, capsys, damage, reason
+):
+    out = _fake_study(tmp_path / "study")
+    level = out / "clearance=0.6"
+    if damage == "deleted":
+        shutil.rmtree(level)
+    else:
+        (level / DATABASE).write_bytes(b"not a database" * 100)
+    assert main(["report", str(out)]) == 1
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and f"clearance=0.6 ({reason})" in lines[0] and "--allow-missing" in lines[0], (
+        lines
+    )
+    assert not (out / "study.md").exists() and not (out / "study.csv").exists()  # nothing written
+    assert main(["report", str(out), "--allow-missing", "--json"]) == 0
+    payload = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert [(v["label"], v["missing"], [s["n"] for s in v["methods"]]) for v in payload["levels"]] == [
+        ("0.6", reason, []),
+        ("1.0", None, [2]),
+    ]
+    assert f"| 0.6 | missing: {reason} |" in (out / "study.md").read_text()
+    rows = list(csv.DictReader((out / "study.csv").open()))
+    assert [(r["clearance"], r["method"], r["n"], r["missing"]) for r in rows] == [
+        ("0.6", "", "", reason),
+        ("1.0", "tilt", "2", ""),
+    ]
+
+
+def test_a_damaged_study_file_or_a_misplaced_flag_is_one_line_and_exit_code_2(tmp_path, capsys):
+    out = _fake_study(tmp_path / "study")
+    (out / STUDY_FILE).write_text("{not json")
+    for args, needle in (([str(out)], f"{out / STUDY_FILE} is unreadable (JSONDecodeError"),
+                         ([str(out / "clearance=0.6"), "--allow-missing"], "--allow-missing")):  # fmt: skip
+        assert main(["report", *args]) == 2
+        lines = capsys.readouterr().err.strip().splitlines()
+        assert len(lines) == 1 and needle in lines[0], lines

@@ -126,7 +126,7 @@ def test_an_unreadable_trial_folder_is_refused(tmp_path, capsys):
     (tmp_path / "trial.json").write_text("{not json")
     (tmp_path / "log.npz").write_bytes(b"")
     assert main(["video", str(tmp_path)]) == 2
-    assert "unreadable trial" in capsys.readouterr().err
+    assert f"{tmp_path / 'trial.json'} is unreadable (JSONDecodeError" in capsys.readouterr().err
 
 
 def test_view_replay_says_when_there_is_no_display(saved, monkeypatch, capsys):

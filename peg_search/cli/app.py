@@ -589,7 +589,7 @@ def study(
             on_level=lambda label, to_run, stored: progress.start(to_run, stored, f"{axis}={label}"),
             backend=backend, address=address,
         )  # fmt: skip
-    table, md, csv_path = write_study_table(out)
+    table, md, csv_path = write_study_table(out, allow_missing=True)  # earlier levels gone are marked
     print_study(console, table)
     console.print(f"study: {out}; table: {md}, {csv_path}")
 
@@ -600,21 +600,34 @@ def report(
         Path, typer.Argument(help="A sweep folder (holding results.sqlite) or a study folder.")
     ],
     as_json: Annotated[bool, typer.Option("--json", help="Print Table I as one JSON line.")] = False,
+    allow_missing: Annotated[
+        bool,
+        typer.Option(
+            "--allow-missing",
+            help="A study: report the levels that have results and mark the others missing (without it, a "
+            "level whose store is missing, unreadable or empty exits with code 1 and writes nothing).",
+        ),
+    ] = False,
 ) -> None:
     """Show and write Table I (Markdown and CSV) of a sweep beside the paper's, or a study's table."""
+    from peg_search.errors import InvalidParameterError
     from peg_search.experiment.report import markdown, write_study_table, write_table_i
     from peg_search.experiment.storage import ResultsStore
     from peg_search.experiment.study import is_study
     from peg_search.viz.console import print_study, print_table_i
 
     if is_study(directory):
-        table, md, csv_path = write_study_table(directory)
+        table, md, csv_path = write_study_table(directory, allow_missing=allow_missing)
         if as_json:
             _print_json({"directory": str(directory)} | table)
         else:
             print_study(console, table)
             console.print(f"written: {md}, {csv_path}")
         return
+    if allow_missing:
+        raise InvalidParameterError(
+            "--allow-missing", True, "only with a study folder (a sweep has no levels)"
+        )
     store = ResultsStore(directory, create=False)
     summaries, md, csv_path = write_table_i(store)
     if as_json:

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from peg_search.experiment.storage import ResultsStore
+from peg_search.experiment.storage import ResultsStore, replacing
 
 __all__ = [
     "PAPER_TABLE_I",
@@ -124,7 +124,7 @@ def write_table_i(store: ResultsStore) -> tuple[list[dict[str, Any]], Path, Path
     """Write ``table1.md`` and ``table1.csv`` into the store's folder; returns the summaries and paths."""
     summaries = table_i(store)
     md = store.directory / "table1.md"
-    md.write_text(markdown(summaries))
+    _write_text(md, markdown(summaries))
     buffer = io.StringIO()
     writer = csv.writer(buffer)
     stats = [f"{m}_{k}" for m in METRICS for k in ("mean", "std")]
@@ -138,19 +138,38 @@ def write_table_i(store: ResultsStore) -> tuple[list[dict[str, Any]], Path, Path
             writer.writerow([s["method"], "paper", paper["n"], paper["successes"],
                              *wilson_interval(paper["successes"], paper["n"]), *values])  # fmt: skip
     path_csv = store.directory / "table1.csv"
-    path_csv.write_text(buffer.getvalue())
+    _write_text(path_csv, buffer.getvalue())
     return summaries, md, path_csv
 
 
-def write_study_table(directory: Path) -> tuple[dict[str, Any], Path, Path]:
+def _write_text(path: Path, text: str) -> None:
+    """Write a table's file under a temporary name, renamed into place."""
+    with replacing(path) as partial:
+        partial.write_text(text)
+
+
+def write_study_table(directory: Path, allow_missing: bool = False) -> tuple[dict[str, Any], Path, Path]:
     """Write a study's ``study.md`` and ``study.csv`` into its folder.
 
-    Per level and method: n, successes, the 95 % Wilson interval, T_s, l_s, T_c and epsilon.
-    Returns the table (:func:`~peg_search.experiment.study.study_table`) and the two paths.
+    Per level and method: n, successes, the 95 % Wilson interval, T_s, l_s, T_c and epsilon. A
+    level without results (``missing`` in :func:`~peg_search.experiment.study.study_table`) is
+    refused unless ``allow_missing``; then both files give it a row that says why (in the CSV, its
+    ``missing`` column). Returns the table and the two paths.
+
+    Raises:
+        MissingLevelsError: A level has no results and ``allow_missing`` is False; nothing is
+            written.
     """
-    from peg_search.experiment.study import study_table
+    from peg_search.experiment.study import MissingLevelsError, study_table
 
     table = study_table(directory)
+    missing = [level for level in table["levels"] if level["missing"]]
+    if missing and not allow_missing:
+        listed = "; ".join(f"{table['axis']}={level['label']} ({level['missing']})" for level in missing)
+        raise MissingLevelsError(
+            f"{directory}: {len(missing)} of {len(table['levels'])} levels have no results: {listed}; run the "
+            "study again with its flags to fill them, or report the others with --allow-missing"
+        )
     unit = f" [{table['unit']}]" if table["unit"] else ""
     stats = [f"{m}_{k}" for m in METRICS for k in ("mean", "std")]
     lines = [f"| {table['axis']}{unit} | method | n | rho [95% CI] | T_s [s] | l_s [cm] | T_c [s] | epsilon [deg] |",
@@ -158,17 +177,30 @@ def write_study_table(directory: Path) -> tuple[dict[str, Any], Path, Path]:
     buffer = io.StringIO()
     writer = csv.writer(buffer)
     writer.writerow(
-        [table["axis"], "unit", "method", "n", "successes", "rho_ci95_low", "rho_ci95_high", *stats]
+        [
+            table["axis"],
+            "unit",
+            "method",
+            "n",
+            "successes",
+            "rho_ci95_low",
+            "rho_ci95_high",
+            *stats,
+            "missing",
+        ]
     )
     for level in table["levels"]:
+        if level["missing"]:
+            lines.append(f"| {level['label']} | missing: {level['missing']} |" + " - |" * 6)
+            writer.writerow([level["label"], table["unit"], *[""] * (5 + len(stats)), level["missing"]])
         for s in level["methods"]:
             lo, hi = s["success_rate_ci95"]
             cells = [format_mean_std(s[f"{m}_mean"], s[f"{m}_std"]) for m in METRICS]
             lines.append(f"| {level['label']} | {s['method']} | {s['n']} | {s['successes']}/{s['n']} "
                          f"[{lo:.3f}, {hi:.3f}] | " + " | ".join(cells) + " |")  # fmt: skip
             writer.writerow([level["label"], table["unit"], s["method"], s["n"], s["successes"], lo, hi,
-                             *(s[k] for k in stats)])  # fmt: skip
+                             *(s[k] for k in stats), ""])  # fmt: skip
     md, path_csv = directory / "study.md", directory / "study.csv"
-    md.write_text("\n".join(lines) + "\n")
-    path_csv.write_text(buffer.getvalue())
+    _write_text(md, "\n".join(lines) + "\n")
+    _write_text(path_csv, buffer.getvalue())
     return table, md, path_csv

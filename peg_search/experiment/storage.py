@@ -26,6 +26,8 @@ import platform
 import sqlite3
 import types
 import typing
+import zipfile
+import zlib
 from collections.abc import Iterable, Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -340,7 +342,10 @@ class ResultsStore:
                     "CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL)"
                 )
         except (OSError, sqlite3.Error) as exc:
-            raise StoreError(f"cannot use {path} as a results store: {exc}") from None
+            raise StoreError(
+                f"cannot use {path} as a results store ({exc}); if it is damaged, run the sweep again into "
+                "another --out"
+            ) from None
 
     def close(self) -> None:
         """Close the database."""
@@ -385,8 +390,15 @@ class ResultsStore:
 
     def rows(self, methods: Iterable[str] | None = None) -> list[dict[str, Any]]:
         """Every stored trial as a mapping of its columns, ordered by method, radius and angle."""
-        cursor = self._db.execute(f"SELECT {', '.join(COLUMNS)} FROM trials ORDER BY method, i_r, i_theta")
-        rows = [dict(zip(COLUMNS, r, strict=True)) for r in cursor]
+        try:
+            cursor = self._db.execute(
+                f"SELECT {', '.join(COLUMNS)} FROM trials ORDER BY method, i_r, i_theta"
+            )
+            rows = [dict(zip(COLUMNS, r, strict=True)) for r in cursor]
+        except sqlite3.DatabaseError as exc:
+            raise StoreError(
+                f"{self.directory / DATABASE} is damaged ({exc}); run the sweep again into another --out"
+            ) from None
         wanted = set(methods) if methods is not None else None
         return [r for r in rows if wanted is None or r["method"] in wanted]
 
@@ -498,6 +510,22 @@ def _written_by_trial(path: Path) -> bool:
     return path.is_file() and (path.name in RESULT_FILES or pictures or partial)
 
 
+#: What reading a damaged trial file raises: bad JSON or a missing key, a truncated or garbled npz.
+_DAMAGE = (OSError, ValueError, KeyError, TypeError, EOFError, zipfile.BadZipFile, zlib.error)
+
+
+@contextmanager
+def _damaged(path: Path) -> Iterator[None]:
+    """Re-raise the error of reading a damaged trial file as one :class:`StoreError` naming it and the fix."""
+    try:
+        yield
+    except _DAMAGE as exc:
+        raise StoreError(
+            f"{path} is unreadable ({type(exc).__name__}: {exc}); run the trial again into another --out, or "
+            "into this folder once that file is deleted"
+        ) from None
+
+
 def check_trial_folder(directory: Path, parameters: Mapping[str, Any]) -> None:
     """Refuse a folder that a trial of ``parameters`` (:func:`trial_parameters`) may not write.
 
@@ -529,12 +557,8 @@ def check_trial_folder(directory: Path, parameters: Mapping[str, Any]) -> None:
         )
     if not (directory / META_FILE).is_file():
         return  # empty, or a result interrupted before its META_FILE: nothing of another trial
-    try:
+    with _damaged(directory / META_FILE):
         stored = json.loads((directory / META_FILE).read_bytes())["config"]
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise StoreError(
-            f"{directory / META_FILE} is damaged ({type(exc).__name__}: {exc}): delete it, or use another --out"
-        ) from None
     changed = _differing(stored, json.loads(json.dumps(parameters)))
     if changed:
         raise StoreError(
@@ -648,22 +672,34 @@ class SavedTrial:
 
     @classmethod
     def from_files(cls, files: Mapping[str, bytes], folder: Path = Path(".")) -> SavedTrial:
-        """A trial from the bytes of its files (:func:`trial_files`), as :func:`load_trial` reads them."""
-        meta = json.loads(files[META_FILE])
-        with np.load(io.BytesIO(files[LOG_FILE])) as log:
+        """A trial from the bytes of its files (:func:`trial_files`), as :func:`load_trial` reads them.
+
+        Raises:
+            StoreError: A file is damaged; the message names it (in ``folder``) and what to do.
+        """
+        with _damaged(folder / META_FILE):
+            meta = json.loads(files[META_FILE])
+            config, result, versions = meta["config"], meta["result"], dict(meta.get("versions", {}))
+        with _damaged(folder / LOG_FILE), np.load(io.BytesIO(files[LOG_FILE])) as log:
             arrays = {k: log[k] for k in log.files}
-        belief = BeliefLog.from_bytes(files[BELIEF_FILE]) if BELIEF_FILE in files else None
-        return cls(folder, meta["config"], meta["result"], meta.get("versions", {}), arrays, belief)
+        belief = None
+        if BELIEF_FILE in files:
+            with _damaged(folder / BELIEF_FILE):
+                belief = BeliefLog.from_bytes(files[BELIEF_FILE])
+        return cls(folder, config, result, versions, arrays, belief)
 
 
 def load_trial(folder: Path) -> SavedTrial:
-    """Read a trial folder, or raise :class:`StoreError` saying what is missing."""
+    """Read a trial folder.
+
+    Raises:
+        StoreError: A file is missing, or one is damaged (the message names the file and what to do).
+    """
     if not (folder / META_FILE).is_file() or not (folder / LOG_FILE).is_file():
         raise StoreError(f"{folder} is not a trial folder ({META_FILE} and {LOG_FILE} expected)")
-    try:
-        names = (META_FILE, LOG_FILE, BELIEF_FILE)
-        return SavedTrial.from_files(
-            {name: (folder / name).read_bytes() for name in names if (folder / name).is_file()}, folder
-        )
-    except (OSError, ValueError, KeyError, TypeError) as exc:  # bad JSON, a damaged npz, a missing key
-        raise StoreError(f"{folder} holds an unreadable trial: {type(exc).__name__}: {exc}") from None
+    files = {}
+    for name in RESULT_FILES:
+        if (folder / name).is_file():
+            with _damaged(folder / name):
+                files[name] = (folder / name).read_bytes()
+    return SavedTrial.from_files(files, folder)

@@ -19,14 +19,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from peg_search.errors import InvalidParameterError
+from peg_search.errors import InvalidParameterError, PegSearchError
 from peg_search.experiment.backends import Backend
 from peg_search.experiment.report import method_summary
-from peg_search.experiment.storage import ResultsStore, StoreError, TrialRow
+from peg_search.experiment.storage import DATABASE, ResultsStore, StoreError, TrialRow, replacing
 from peg_search.experiment.sweep import SweepConfig, run_sweep
 
 __all__ = [
     "STUDY_FILE",
+    "MissingLevelsError",
     "StudyConfig",
     "is_study",
     "level_sweep",
@@ -161,7 +162,7 @@ def run_study(
     marker = directory / STUDY_FILE
     description = _describe(study)
     if marker.is_file():
-        stored = json.loads(marker.read_text())
+        stored = read_study(directory)
         if {k: stored.get(k) for k in ("axis", "path")} != {k: description[k] for k in ("axis", "path")}:
             raise StoreError(
                 f"{directory} holds a study of {stored.get('axis')!r}, not {study.axis!r}; use another --out"
@@ -172,7 +173,8 @@ def run_study(
             zip(description["labels"], description["levels"], strict=True)
         )
         description |= {"labels": labels, "levels": [levels[label] for label in labels]}
-    marker.write_text(json.dumps(description, indent=2) + "\n")
+    with replacing(marker) as partial:
+        partial.write_text(json.dumps(description, indent=2) + "\n")
     stores = []
     for label, level in zip(study.labels, study.levels, strict=True):
 
@@ -194,10 +196,27 @@ def is_study(directory: Path) -> bool:
 
 
 def read_study(directory: Path) -> dict[str, Any]:
-    """The study's description (axis, unit, labels, levels, methods, subgrid)."""
+    """The study's description (axis, unit, labels, levels, methods, subgrid).
+
+    Raises:
+        StoreError: ``directory`` holds no study, or its :data:`STUDY_FILE` is damaged (the message
+            names the file and what to do).
+    """
     if not is_study(directory):
         raise StoreError(f"{directory} holds no study ({STUDY_FILE} not found)")
-    return dict(json.loads((directory / STUDY_FILE).read_text()))
+    path = directory / STUDY_FILE
+    try:
+        study = dict(json.loads(path.read_text()))
+        if not (isinstance(study["axis"], str) and isinstance(study["unit"], str)):
+            raise TypeError("axis and unit must be text")
+        if len(list(study["labels"])) != len(list(study["levels"])):
+            raise ValueError("one level per label expected")
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise StoreError(
+            f"{path} is unreadable ({type(exc).__name__}: {exc}); it names the study's axis and levels: delete "
+            "it and run the study again with its flags (the levels' stores are kept and resume)"
+        ) from None
+    return study
 
 
 def _level_number(label: str) -> float | None:
@@ -209,26 +228,47 @@ def _level_number(label: str) -> float | None:
     return number if math.isfinite(number) else None
 
 
+class MissingLevelsError(PegSearchError):
+    """A study's report would lack levels: their stores are missing, unreadable or empty.
+
+    Not a ``ValueError``: the CLI exits with code 1 (the results are incomplete, the input was fine).
+    """
+
+
+def _level_rows(folder: Path) -> tuple[list[dict[str, Any]], str | None]:
+    """A level's stored trials, and why there are none (None when there are)."""
+    if not (folder / DATABASE).is_file():
+        return [], f"no {DATABASE}"
+    try:
+        store = ResultsStore(folder, create=False)
+        try:
+            rows = store.rows()
+        finally:
+            store.close()
+    except StoreError:
+        return [], f"{DATABASE} unreadable"
+    return rows, None if rows else "no finished trial yet"
+
+
 def study_table(directory: Path) -> dict[str, Any]:
     """Per method and level: n, successes, the 95 % Wilson interval, T_s, l_s, T_c and epsilon.
 
     Returns:
-        ``{"axis", "unit", "levels": [{"label", "value", "number", "methods": [summary, ...]}, ...]}``
-        (``value`` in SI, ``number`` the label as a number in the axis flag's unit), a
-        summary as in Table I (:func:`peg_search.experiment.report.method_summary`); a level whose
-        sweep has not started yet is left out.
+        ``{"axis", "unit", "levels": [{"label", "value", "number", "missing", "methods": [summary,
+        ...]}, ...]}`` (``value`` in SI, ``number`` the label as a number in the axis flag's unit), a
+        summary as in Table I (:func:`peg_search.experiment.report.method_summary`). Every level of
+        :data:`STUDY_FILE` is there: ``missing`` says why a level has no results (its store missing,
+        unreadable or empty; its ``methods`` then empty), None for one that has them.
+
+    Raises:
+        StoreError: ``directory`` holds no study, or its :data:`STUDY_FILE` is damaged.
     """
     study = read_study(directory)
     levels = []
     for label, value in zip(study["labels"], study["levels"], strict=True):
-        folder = directory / f"{study['axis']}={label}"
-        try:
-            store = ResultsStore(folder, create=False)
-        except StoreError:
-            continue
-        rows = store.rows()
-        store.close()
+        rows, missing = _level_rows(directory / f"{study['axis']}={label}")
         methods = list(dict.fromkeys(r["method"] for r in rows))
         summaries = [method_summary([r for r in rows if r["method"] == m]) for m in methods]
-        levels.append({"label": label, "value": value, "number": _level_number(label), "methods": summaries})
+        levels.append({"label": label, "value": value, "number": _level_number(label), "missing": missing,
+                       "methods": summaries})  # fmt: skip
     return {"axis": study["axis"], "unit": study["unit"], "levels": levels}

@@ -148,6 +148,8 @@ def print_study(console: Console, table: Mapping[str, Any]) -> None:
     for name in ("level", "method", "rho [95% CI]", "T_s [s]", "l_s [cm]", "T_c [s]", "epsilon [deg]"):
         out.add_column(name)
     for level in table["levels"]:
+        if level.get("missing"):
+            out.add_row(level["label"], "missing", level["missing"], *("-" for _ in METRICS))
         for s in level["methods"]:
             lo, hi = s["success_rate_ci95"]
             out.add_row(

@@ -422,7 +422,9 @@ def figure_study(table: dict[str, Any]) -> Figure:
     if low > 0 and high / low > 20:  # tilt's seconds beside a spiral's minutes
         ax_time.set_yscale("log")
         ax_time.yaxis.set_major_formatter(matplotlib.ticker.ScalarFormatter())
-    fig.suptitle(f"How each method degrades with {table['axis']}")
+    missing = [level["label"] for level in levels if level.get("missing")]
+    absent = f" (no results at {', '.join(missing)})" if missing else ""
+    fig.suptitle(f"How each method degrades with {table['axis']}{absent}")
     fig.tight_layout()
     return fig
 
@@ -432,7 +434,7 @@ def plot_study(directory: Path, out: Path) -> list[Path]:
     from peg_search.experiment.study import study_table
 
     table = study_table(directory)
-    if not table["levels"]:
+    if all(level["missing"] for level in table["levels"]):
         raise PlotError(f"{directory} holds no finished level yet")
     return _save(figure_study(table), out, "study")
 
