@@ -125,6 +125,15 @@ def test_named_levels_presets_and_choices():
         (["clearance", "--levels", ""], "--levels"),
         (["clearance", "--levels", "-1,0.5"], "--levels"),
         (["clearance", "--levels", "0.5,0.5"], "--levels"),
+        (["clearance", "--levels", "0.5,0.50"], "(0.5 and 0.50 are the same level)"),
+        (["clearance", "--levels", "1e-3,0.001"], "(1e-3 and 0.001 are the same level)"),
+        (["sensor-delay", "--levels", "1,01"], "(1 and 01 are the same level)"),
+        (["clearance", "--levels", "0.5,"], "none of them empty"),
+        (["clearance", "--levels", "0.5,,1"], "none of them empty"),
+        (["preset", "--levels", "ideal,"], "none of them empty"),
+        (["preset", "--levels", "ideal,ideal"], "--levels"),
+        (["latency-tuning", "--levels", "on,on"], "--levels"),
+        (["robot", "--levels", "iiwa14,panda,iiwa14"], "--levels"),
         (["tau-noise", "--levels", "nan"], "--levels"),
         (["retries", "--levels", "0.5"], "--levels"),
         (["clearance", "--levels", "0.5", "--methods", "tilt,tilt"], "--methods"),
@@ -202,3 +211,13 @@ def test_a_damaged_study_file_or_a_misplaced_flag_is_one_line_and_exit_code_2(tm
         assert main(["report", *args]) == 2
         lines = capsys.readouterr().err.strip().splitlines()
         assert len(lines) == 1 and needle in lines[0], lines
+
+
+def test_a_level_stored_under_another_spelling_is_refused_not_run_twice(tmp_path, capsys):
+    out = _fake_study(tmp_path / "study")
+    args = ["study", "clearance", "--levels", "0.60", "--methods", "tilt", "--radii", "1", "--angles", "2"]
+    assert main([*args, "--out", str(out)]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and "as clearance=0.6" in lines[0] and "--levels" in lines[0], lines
+    assert not (out / "clearance=0.60").exists()
+    assert json.loads((out / STUDY_FILE).read_text())["labels"] == ["0.6", "1.0"]

@@ -614,8 +614,6 @@ def _preset_study(labels: tuple[str, ...], levels: str, sweep_flags: Mapping[str
     Each level replaces the conditions and the sensor noise (and the peg-plate friction where a
     preset sets it); the study's explicit flags still apply on top.
     """
-    if not labels:
-        raise InvalidParameterError("--levels", levels, f"comma-separated preset names: {', '.join(PRESETS)}")
     base = sweep_config(**sweep_flags)
     options = dict(sweep_flags.get("condition_options") or {})
     noise = {"--q-noise": sweep_flags.get("q_noise"), "--dq-noise": sweep_flags.get("dq_noise"),
@@ -628,7 +626,33 @@ def _preset_study(labels: tuple[str, ...], levels: str, sweep_flags: Mapping[str
             conditions, sensor_noise, friction = conditions_from_flags(options | noise | {"--preset": name})
         scene = base.scene if friction is None else dataclasses.replace(base.scene, friction=friction)
         values.append({"conditions": conditions, "noise": sensor_noise, "scene": scene})
-    return StudyConfig(axis="preset", path=(), levels=tuple(values), labels=labels, unit="", sweep=base)
+    return _study(
+        levels, None, axis="preset", path=(), levels=tuple(values), labels=labels, unit="", sweep=base
+    )
+
+
+def _level_labels(levels: str, allowed: str) -> tuple[str, ...]:
+    """``--levels``'s entries, stripped; none at all, or an empty one (``0.5,``), is refused naming the flag."""
+    labels = tuple(x.strip() for x in levels.split(","))
+    if not all(labels):
+        raise InvalidParameterError("--levels", levels, f"{allowed}, none of them empty")
+    return labels
+
+
+def _study(text: str, flag: Flag | None, **fields: Any) -> StudyConfig:
+    """A :class:`StudyConfig` of ``fields``, its refusals named as ``--levels``'s.
+
+    A level out of range or two equal levels are refused again naming ``--levels`` (the text as
+    typed), a bound in the axis flag's unit.
+    """
+    try:
+        return StudyConfig(**fields)
+    except InvalidParameterError as exc:
+        if isinstance(exc.bound, Bound) and flag is not None:
+            allowed = f"levels of {fields['axis']}, each {exc.bound.allowed(1.0 / flag.scale, flag.unit)}"
+        else:
+            allowed = f"levels of {fields['axis']}: {exc.allowed}"
+        raise InvalidParameterError("--levels", text, allowed) from None
 
 
 def study_config(axis: str, levels: str, **sweep_flags: Any) -> StudyConfig:
@@ -648,8 +672,8 @@ def study_config(axis: str, levels: str, **sweep_flags: Any) -> StudyConfig:
     """
     sweep_flags = {"paper_grid": STUDY_GRID, **sweep_flags}
     axes = study_axes()
-    labels = tuple(x.strip() for x in levels.split(",") if x.strip())
     if axis == "preset":
+        labels = _level_labels(levels, f"comma-separated preset names: {', '.join(PRESETS)}")
         return _preset_study(labels, levels, sweep_flags)
     if axis not in axes:
         raise UnknownNameError("AXIS", axis, [*axes, "preset"])
@@ -667,19 +691,11 @@ def study_config(axis: str, levels: str, **sweep_flags: Any) -> StudyConfig:
         kind = "integers" if integer else "numbers"
         allowed = f"comma-separated {kind} [{flag.unit}]" if flag.unit else f"comma-separated {kind}"
         parse = int if integer else (lambda x: float(x) * flag.scale)
+    labels = _level_labels(levels, allowed)
     try:
         values = tuple(parse(x) for x in labels)
     except (ValueError, KeyError):
         raise InvalidParameterError("--levels", levels, allowed) from None
-    if not labels:
-        raise InvalidParameterError("--levels", levels, allowed)
     base = sweep_config(**sweep_flags)
-    try:
-        return StudyConfig(axis=axis, path=path, levels=values, labels=labels, unit=flag.unit, sweep=base,
-                           scale_grid_with_peg=axis in ("peg-radius", "peg-shape", "peg-size"))  # fmt: skip
-    except InvalidParameterError as exc:
-        if isinstance(exc.bound, Bound):
-            text = f"levels of {axis}, each {exc.bound.allowed(1.0 / flag.scale, flag.unit)}"
-        else:
-            text = f"levels of {axis}: {exc.allowed}"
-        raise InvalidParameterError("--levels", levels, text) from None
+    return _study(levels, flag, axis=axis, path=path, levels=values, labels=labels, unit=flag.unit, sweep=base,
+                  scale_grid_with_peg=axis in ("peg-radius", "peg-shape", "peg-size"))  # fmt: skip

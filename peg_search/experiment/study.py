@@ -72,6 +72,13 @@ class StudyConfig:
             raise InvalidParameterError("labels", self.labels, f"one label per level ({len(self.levels)})")
         if len(set(self.labels)) != len(self.labels):
             raise InvalidParameterError("levels", ",".join(self.labels), "each level at most once")
+        for i, level in enumerate(self.levels):  # compared as values: 0.5 and 0.50 are one level
+            same = next((j for j in range(i) if self.levels[j] == level), None)
+            if same is not None:
+                raise InvalidParameterError(
+                    "levels", ",".join(self.labels),
+                    f"each level once ({self.labels[same]} and {self.labels[i]} are the same level)",
+                )  # fmt: skip
         for level in self.levels:  # every level must make a valid sweep, before anything runs
             level_sweep(self, level)
 
@@ -156,7 +163,8 @@ def run_study(
         (label, open store) of every level.
 
     Raises:
-        StoreError: ``directory`` holds another study (another axis or levels).
+        StoreError: ``directory`` holds another study (another axis), or one of the levels under
+            another label (``0.50`` where ``0.5`` is stored).
     """
     directory.mkdir(parents=True, exist_ok=True)
     marker = directory / STUDY_FILE
@@ -167,11 +175,18 @@ def run_study(
             raise StoreError(
                 f"{directory} holds a study of {stored.get('axis')!r}, not {study.axis!r}; use another --out"
             )
+        stored_levels = dict(zip(stored["labels"], stored["levels"], strict=True))
+        asked = json.loads(json.dumps(description["levels"]))  # tuples as the lists stored
+        for label, value in zip(description["labels"], asked, strict=True):
+            twin = next((old for old, v in stored_levels.items() if v == value and old != label), None)
+            if twin is not None:
+                raise StoreError(
+                    f"{directory} holds the level {label} already, as {study.axis}={twin}: give it as {twin} in "
+                    "--levels to resume it"
+                )
         # New levels may join; the ones stored stay.
         labels = list(dict.fromkeys([*stored["labels"], *description["labels"]]))
-        levels = dict(zip(stored["labels"], stored["levels"], strict=True)) | dict(
-            zip(description["labels"], description["levels"], strict=True)
-        )
+        levels = stored_levels | dict(zip(description["labels"], description["levels"], strict=True))
         description |= {"labels": labels, "levels": [levels[label] for label in labels]}
     with replacing(marker) as partial:
         partial.write_text(json.dumps(description, indent=2) + "\n")
