@@ -12,6 +12,7 @@ from peg_search.cli import main
 from peg_search.experiment.storage import save_trial
 from peg_search.experiment.trial import TrialConfig, run_trial
 from peg_search.frames import PEG_TIP_FRAME
+from peg_search.viz.gl import offscreen_renderer
 from peg_search.viz.plotting import load_trial
 from peg_search.viz.replay import ReplayTrack, frame_count
 from peg_search.viz.video import TrialPictures, VideoOptions, replay_video
@@ -184,7 +185,7 @@ def test_an_arrow_ends_where_a_line_between_the_same_points_ends(scene):
     from peg_search.viz import overlays
 
     replay = Replay(scene)
-    renderer = mujoco.Renderer(scene.mj_model, 120, 120)
+    renderer = offscreen_renderer(scene.mj_model, 120, 120)
     camera = mujoco.MjvCamera()
     camera.type, camera.lookat[:], camera.distance = mujoco.mjtCamera.mjCAMERA_FREE, (0.0, 2.0, 1.0), 0.1
     camera.elevation, camera.azimuth = 0.0, 90.0  # past the floor's edge, looking at +y: black behind

@@ -38,6 +38,7 @@ import numpy as np
 
 from peg_search import __version__
 from peg_search.errors import PegSearchError
+from peg_search.numeric import fingerprint
 
 if TYPE_CHECKING:
     from peg_search.experiment.conditions import Conditions
@@ -433,7 +434,12 @@ def state_names() -> tuple[str, ...]:
 
 
 def versions() -> dict[str, str]:
-    """Versions of the package, its simulators and Python, for the metadata."""
+    """What computed a result, for the metadata: versions, the CPU and the kernels in use.
+
+    The package's, its simulators' and Python's versions, and the numeric fingerprint
+    (:func:`peg_search.numeric.fingerprint`: ``cpu``, ``blas_core``, ``npy_cpu_features``), so that
+    a comparison with a stored row knows whether the bits can agree.
+    """
     import mujoco
     import pinocchio
 
@@ -443,6 +449,7 @@ def versions() -> dict[str, str]:
         "pinocchio": pinocchio.__version__,
         "numpy": np.__version__,
         "python": platform.python_version(),
+        **fingerprint(),
     }
 
 

@@ -9,8 +9,8 @@ the files of the trial it has just run, through the same code.
 Frame k shows the instant k * speed / fps; a trial of T simulated seconds gets
 round(T / speed * fps) frames (:func:`~peg_search.viz.replay.frame_count`).
 
-Where no display exists the package sets ``MUJOCO_GL=egl`` before MuJoCo loads (``osmesa`` also
-works if set by hand).
+The renderer's OpenGL platform is chosen when it is made (:mod:`peg_search.viz.gl`: EGL on Linux
+without a display, the platform's default elsewhere, ``MUJOCO_GL`` if set).
 """
 
 from __future__ import annotations
@@ -40,6 +40,7 @@ from peg_search.experiment.sweep import SweepConfig, video_keys
 from peg_search.experiment.trial import TrialConfig, TrialResult, run_trial
 from peg_search.sim.model import load_scene
 from peg_search.sim.simulator import Replay
+from peg_search.viz.gl import offscreen_renderer
 from peg_search.viz.overlays import (
     DEFAULT_LAYERS,
     Layer,
@@ -171,7 +172,7 @@ class TrialPictures:
         _light_for_pictures(self.replay.model, options, track.position_hole_in_world)
         self._peg_geom = self.replay.model.geom("peg").id
         try:
-            self._renderer = mujoco.Renderer(self.replay.model, height, width // 2)
+            self._renderer = offscreen_renderer(self.replay.model, height, width // 2)
         except Exception as exc:
             raise VideoError(
                 f"offscreen rendering is unavailable ({exc}); try MUJOCO_GL=egl or osmesa"
