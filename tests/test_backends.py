@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -18,6 +19,11 @@ from peg_search.experiment.sweep import SweepConfig, grid, run_sweep
 from peg_search.experiment.worker import SweepTask, TaskOutput, error_row, run_task
 
 CONFIG = SweepConfig(methods=("tilt", "spiral"), radii=1, angles=2, workers=1)
+
+
+def _made_up_meta(task: SweepTask) -> bytes:
+    """A trial.json that names its task (a real one's shape: the config first)."""
+    return json.dumps({"config": {"task": list(task.key)}}).encode()
 
 
 class InProcess(Backend):
@@ -37,7 +43,7 @@ class InProcess(Backend):
             files = None
             if task.log_dir is not None:
                 row = dataclasses.replace(row, log_dir=task.log_dir)
-                files = {"trial.json": f"{task.key}".encode(), "log.npz": b"npz"}
+                files = {"trial.json": _made_up_meta(task), "log.npz": b"npz"}
             store_output(TaskOutput(row, files))
 
 
@@ -60,7 +66,7 @@ def test_a_backend_gets_what_is_not_stored_and_the_sweep_stores_what_it_hands_ba
     for task in second.given:
         folder = log_folder(out, *task.key)
         assert task.log_dir == str(folder)
-        assert (folder / "trial.json").read_bytes() == f"{task.key}".encode()  # written by the driver
+        assert (folder / "trial.json").read_bytes() == _made_up_meta(task)  # written by the driver
     assert sorted(store.done()) == sorted(keys)
     assert all(r["success"] == 1 for r in store.rows())
 
