@@ -84,7 +84,7 @@ class Bound:
         suffix = f" [{unit}]" if unit else ""
 
         def g(x: float) -> str:
-            return f"{x * scale:g}"
+            return f"{round(x * scale)}" if self.integer else f"{x * scale:g}"
 
         low, high = self.low, self.high
         if low is not None and high is not None:

@@ -19,6 +19,7 @@ from peg_search.control.dynamics import ControllerModel, Dynamics, perturbed_mod
 from peg_search.control.fsm import PRESS_GAINS
 from peg_search.control.impedance import PEG_DOWN_RPY, Command, ImpedanceGains, latency_damping_caps
 from peg_search.control.sensing import SensingConditions, SensorNoise
+from peg_search.errors import InvalidParameterError
 from peg_search.experiment.conditions import PRESETS, Conditions
 from peg_search.experiment.rig import Rig
 from peg_search.experiment.study import level_sweep
@@ -354,10 +355,17 @@ def test_latency_tuning_off_gives_the_law_as_set_and_counts_under_a_delay():
     sweeps = [level_sweep(study, level) for level in study.levels]
     assert [s.conditions.model.latency_tuned for s in sweeps] == [True, False]
     assert sweeps[0].experiment_hash() != sweeps[1].experiment_hash()
-    # without a delay the flag changes nothing, so it leaves the experiment (and its store) alone
-    plain = study_config("latency-tuning", "on,off", methods="tilt", radii=1, angles=2, workers=1)
-    assert len({level_sweep(plain, level).experiment_hash() for level in plain.levels}) == 1
-    assert trial_config(condition_options={"--latency-tuning": "off"}).conditions.ideal
+    # without a delay the field changes nothing, so it leaves the experiment (and its store) alone
+    base = sweep_config(methods="tilt", radii=1, angles=2, workers=1)
+    untuned_plain = dataclasses.replace(
+        base, conditions=Conditions(model=ControllerModel(latency_tuned=False))
+    )
+    assert untuned_plain.experiment_hash() == base.experiment_hash() and untuned_plain.conditions.ideal
+    # and the CLI refuses the flag there, a flag that would do nothing (exit 2, one line naming it)
+    with pytest.raises(InvalidParameterError, match=r"--levels.*--sensor-delay > 0"):
+        study_config("latency-tuning", "on,off", methods="tilt", radii=1, angles=2, workers=1)
+    with pytest.raises(InvalidParameterError, match=r"--latency-tuning.*--sensor-delay > 0"):
+        trial_config(condition_options={"--latency-tuning": "off"})
 
 
 @pytest.mark.parametrize(

@@ -499,12 +499,13 @@ def sweep(
     condition_options: dict[str, Any] | None = None,
 ) -> None:
     """Run (or resume) the paper's displacement sweep (or a random held-out set) for each method, then Table I."""
-    from peg_search.cli.flags import sweep_config
+    from peg_search.cli.flags import check_backend, result_folder, sweep_config
     from peg_search.experiment.report import markdown, write_table_i
     from peg_search.experiment.sweep import run_sweep
     from peg_search.viz.console import SweepProgress, print_table_i
     from peg_search.viz.video import render_sweep_videos
 
+    check_backend(backend, workers, address)
     config = sweep_config(
         methods=methods, radii=radii, angles=angles, dr_min_mm=dr_min, dr_max_mm=dr_max, workers=workers,
         time_limit_s=time_limit, clearance_mm=clearance, logs=logs, q_noise=q_noise, dq_noise=dq_noise,
@@ -512,6 +513,7 @@ def sweep(
         robot=robot, peg_shape_name=peg_shape, peg_size=peg_size, video_every=video_every, grid=grid,
         grid_seed=grid_seed, n=n,
     )  # fmt: skip
+    result_folder("--out", out, "sweep")
     with SweepProgress(console) as progress, _resumable(out):
         store = run_sweep(
             config, out, on_result=progress.result, on_start=progress.start, backend=backend, address=address
@@ -572,17 +574,19 @@ def study(
     (clearance, tau-noise, joint-friction, hole-tilt, ...), or preset (levels: preset names). The
     other flags set what every level shares, --grid random's draws too.
     """
-    from peg_search.cli.flags import study_config
+    from peg_search.cli.flags import check_backend, result_folder, study_config
     from peg_search.experiment.report import write_study_table
     from peg_search.experiment.study import run_study
     from peg_search.viz.console import SweepProgress, print_study
 
+    check_backend(backend, workers, address)
     config = study_config(
         axis, levels, methods=methods, radii=radii, angles=angles, workers=workers, time_limit_s=time_limit,
         clearance_mm=clearance, logs=logs, q_noise=q_noise, dq_noise=dq_noise, tau_noise=tau_noise,
         strategy_options=strategy_options, condition_options=condition_options, robot=robot,
         peg_shape_name=peg_shape, peg_size=peg_size, grid=grid, grid_seed=grid_seed, n=n,
     )  # fmt: skip
+    result_folder("--out", out, "study")
     with SweepProgress(console) as progress, _resumable(out):
         run_study(
             config, out, on_result=progress.result,

@@ -12,7 +12,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, NamedTuple, TypeVar
@@ -21,11 +21,18 @@ from peg_search.control.dynamics import ControllerModel
 from peg_search.control.fsm import FsmConfig
 from peg_search.control.sensing import SensingConditions, SensorNoise
 from peg_search.errors import InvalidParameterError, UnknownNameError
+from peg_search.experiment.backends import BACKENDS
 from peg_search.experiment.conditions import PRESETS, Conditions
-from peg_search.experiment.storage import check_trial_folder, trial_folder_name, trial_parameters
-from peg_search.experiment.study import StudyConfig
+from peg_search.experiment.storage import (
+    DATABASE,
+    META_FILE,
+    check_trial_folder,
+    trial_folder_name,
+    trial_parameters,
+)
+from peg_search.experiment.study import STUDY_FILE, StudyConfig, level_sweep
 from peg_search.experiment.sweep import SweepConfig, paper_dr_range
-from peg_search.experiment.trial import TrialConfig
+from peg_search.experiment.trial import TrialConfig, fit_pitch_to_clearance
 from peg_search.sim.config import SOLIMP_SETS, SceneConfig, WorldConditions
 from peg_search.sim.robots import DEFAULT_ROBOT
 from peg_search.strategies import STRATEGIES
@@ -34,15 +41,19 @@ from peg_search.validation import Bound, bound_of
 __all__ = [
     "CONDITION_FLAGS",
     "FLAGS",
+    "IDLE_FLAGS",
     "STUDY_GRID",
     "SWEEP_GRID",
     "Flag",
+    "check_backend",
     "checked",
     "conditions_from_flags",
     "grid_keywords",
     "output_file",
     "output_folder",
     "peg_shape",
+    "refuse_idle_flags",
+    "result_folder",
     "scene_config",
     "strategy_flags",
     "study_axes",
@@ -237,10 +248,77 @@ def flag_errors(given: Mapping[str, Any]) -> Iterator[None]:
         flag = _flag_for(exc)
         if flag is None:
             raise
-        bound = exc.bound
-        allowed = bound.allowed(1.0 / flag.scale, flag.unit) if isinstance(bound, Bound) else exc.allowed
-        value = given.get(flag.flag, exc.value)
-        raise type(exc)(flag.flag, value, allowed, bound=bound, owner=flag.owner) from None
+        raise _named(exc, flag, given) from None
+
+
+def _scale(flag: Flag, given: Mapping[str, Any]) -> float:
+    """The flag's factor to its field's unit; a strategy option's that depends on another flag from ``given``."""
+    for entry, option in STRATEGIES.options():
+        if option.flag == flag.flag and callable(option.scale):
+            values = {o.field: given.get(o.flag) for o in entry.options}
+            return option.scale_for({k: v for k, v in values.items() if v is not None})
+    return flag.scale
+
+
+def _unit(flag: Flag, bound: Bound) -> str:
+    """The flag's unit; of a unit that depends on another flag (``rad/s or mm/s``), the one ``bound`` is in."""
+    units = flag.unit.split(" or ")
+    return next((u for u in units if bound.unit and u.endswith(bound.unit)), flag.unit)
+
+
+def _in_flag_unit(flag: Flag, value: Any, given: Mapping[str, Any]) -> str:
+    """A field's value as its flag would give it, with the unit (``0.8 [mm]``)."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return str(value)
+    unit = f" [{flag.unit}]" if flag.unit and " or " not in flag.unit else ""
+    return f"{value / _scale(flag, given):g}{unit}"
+
+
+def _allowed(exc: InvalidParameterError, flag: Flag, given: Mapping[str, Any]) -> str:
+    """What ``exc``'s field allows, in ``flag``'s unit."""
+    bound = exc.bound
+    if isinstance(bound, Bound):
+        return bound.allowed(1.0 / _scale(flag, given), _unit(flag, bound))
+    return exc.allowed
+
+
+def _source(flag: Flag, value: Any, given: Mapping[str, Any], axis: str = "") -> str:
+    """Where ``flag``'s value came from, in words: as typed, ``--preset``'s (a study's level's), or its default."""
+    if given.get(flag.flag) is not None:
+        return f"{flag.flag} {given[flag.flag]}"
+    if value is None:
+        return f"{flag.flag} not given"
+    shown = _in_flag_unit(flag, value, given)
+    if flag in CONDITION_FLAGS and axis == "preset":
+        return f"the level's {flag.flag} {shown}"
+    if flag in CONDITION_FLAGS and given.get("--preset") is not None:
+        return f"--preset {given['--preset']}'s {flag.flag} {shown}"
+    return f"{flag.flag}'s default {shown}"
+
+
+def _named(exc: InvalidParameterError, flag: Flag, given: Mapping[str, Any]) -> InvalidParameterError:
+    """``exc`` named by the flag the user typed: ``flag`` if given, else ``--preset`` if it set the value.
+
+    A value the user did not type (None in ``given``) came from the preset or the field's default:
+    the message says which and what to give instead, never ``None``.
+    """
+    bound, allowed = exc.bound, _allowed(exc, flag, given)
+    typed = given.get(flag.flag)
+    if typed is not None:
+        return type(exc)(flag.flag, typed, allowed, bound=bound, owner=flag.owner)
+    shown = _in_flag_unit(flag, exc.value, given)
+    preset = given.get("--preset")
+    if preset is not None and flag in CONDITION_FLAGS:
+        return type(exc)(
+            "--preset", preset,
+            f"a preset that fits: {flag.flag} must be {allowed}, and --preset {preset} sets it to {shown}; "
+            f"give {flag.flag} with it to override",
+            bound=bound, owner=flag.owner,
+        )  # fmt: skip
+    return type(exc)(
+        flag.flag, shown, f"{allowed}; it was not given, and its default does not fit here: give one",
+        bound=bound, owner=flag.owner,
+    )  # fmt: skip
 
 
 def checked(flag: str, value: T, bound: Bound) -> T:
@@ -264,6 +342,25 @@ def output_folder(flag: str, path: Path) -> Path:
     if not os.access(path, os.W_OK) or not os.access(path.parent, os.W_OK):
         raise InvalidParameterError(flag, str(path), "a folder this user can write (and its parent)")
     return path
+
+
+#: The file that marks each kind of result folder.
+_MARKS = {"trial": META_FILE, "sweep": DATABASE, "study": STUDY_FILE}
+
+
+def result_folder(flag: str, path: Path, kind: str) -> Path:
+    """``path`` if it can hold a ``kind`` of result (``sweep``, ``study``); it is created (before any work).
+
+    Refused: a file or a path under one (:func:`output_folder`), and a folder of another kind of
+    result (a sweep's store in a study's folder, a study in a sweep's, either in a trial's), which
+    the two would mix.
+    """
+    for other, mark in _MARKS.items():
+        if other != kind and (path / mark).is_file():
+            raise InvalidParameterError(
+                flag, str(path), f"a new folder or a {kind}'s own (this one holds a {other}: {mark})"
+            )
+    return output_folder(flag, path)
 
 
 def output_file(flag: str, path: Path, suffixes: tuple[str, ...]) -> Path:
@@ -298,13 +395,24 @@ def trial_folder(flag: str, path: Path | None, config: TrialConfig) -> Path:
     return output_folder(flag, folder)
 
 
-def _strategy_configs(methods: tuple[str, ...], options: Mapping[str, Any]) -> dict[str, Any]:
-    """Each method's config from the strategies' flags (by flag; None: the config's default)."""
+def _strategy_configs(
+    methods: tuple[str, ...], options: Mapping[str, Any], clearance: float
+) -> dict[str, Any]:
+    """Each method's config from the strategies' flags (by flag; None: the config's default).
+
+    A blind strategy's default pitch that does not fit below ``clearance`` [m] (the diametral
+    clearance) runs at 0.8 of it, as a study's levels do
+    (:func:`~peg_search.experiment.trial.fit_pitch_to_clearance`); a pitch given is kept, and refused
+    if it does not fit.
+    """
     configs = {}
     for method in methods:
         entry = STRATEGIES.entry(method, "--method")
         values = {o.field: options.get(o.flag) for o in entry.options}
-        configs[method] = entry.config(values)
+        config = entry.config(values)
+        configs[method] = (
+            config if values.get("pitch") is not None else fit_pitch_to_clearance(config, clearance)
+        )
     return configs
 
 
@@ -471,7 +579,7 @@ def trial_config(
              "--peg-shape": peg_shape_name, "--peg-size": peg_size, **conditions_given, **options}  # fmt: skip
 
     def make() -> TrialConfig:
-        strategy = _strategy_configs((method,), options)[method]
+        strategy = _strategy_configs((method,), options, clearance_mm * 1e-3)[method]
         conditions, noise, friction = conditions_from_flags(conditions_given)
         return TrialConfig(
             noise=noise,
@@ -492,7 +600,10 @@ def trial_config(
             seed=seed,
         )
 
-    return _build(given, make)
+    _refuse_other_methods_options(options, (method,), "--method")
+    config = _build(given, make)
+    refuse_idle_flags(given, (config,))
+    return config
 
 
 def sweep_config(
@@ -519,6 +630,7 @@ def sweep_config(
     grid_seed: int | None = None,
     n: int | None = None,
     paper_grid: tuple[int, int] = SWEEP_GRID,
+    check_idle: bool = True,
 ) -> SweepConfig:
     """A :class:`SweepConfig` from the ``peg-search sweep`` flags.
 
@@ -547,6 +659,8 @@ def sweep_config(
         grid_seed: ``--grid-seed``, the random grid's (None: 0).
         n: ``--n``, the random grid's number of draws.
         paper_grid: The paper grid's (radii, angles) without ``--radii`` and ``--angles``.
+        check_idle: Refuse a condition flag that changes nothing (:func:`refuse_idle_flags`);
+            False for a study's base sweep, whose levels decide.
 
     Raises:
         InvalidParameterError: A value is out of range, or a flag is of the other grid; the message
@@ -578,10 +692,103 @@ def sweep_config(
             time_limit=time_limit_s,
             workers=workers if workers is not None else (os.cpu_count() or 1), logs=logs,
             noise=noise, conditions=conditions, video_every=video_every,
-            strategies=_strategy_configs(tuple(dict.fromkeys(names)), options),
+            strategies=_strategy_configs(tuple(dict.fromkeys(names)), options, scene.clearance),
         )  # fmt: skip
 
-    return _build(given, make)
+    _refuse_other_methods_options(options, names, "--methods")
+    config = _build(given, make)
+    if check_idle:
+        refuse_idle_flags(given, (config,))
+    return config
+
+
+class _Effect(NamedTuple):
+    """A condition flag that changes something only in some setups.
+
+    Attributes:
+        flag: The flag.
+        departs: Whether a trial's or sweep's config holds the flag's value away from its default.
+        applies: Whether, in that config, the value changes anything.
+        needs: What it needs to change anything, in words.
+    """
+
+    flag: str
+    departs: Callable[[Any], bool]
+    applies: Callable[[Any], bool]
+    needs: str
+
+
+#: The flags that do nothing in some setups; :func:`refuse_idle_flags` refuses them there.
+IDLE_FLAGS: tuple[_Effect, ...] = (
+    _Effect("--hole-yaw", lambda c: c.conditions.world.hole_yaw != 0.0, lambda c: c.scene.peg_shape != "round",
+            "--peg-shape square or rect (a round hole turned about its axis is the same hole)"),
+    _Effect("--hole-tilt-dir", lambda c: c.conditions.world.hole_tilt_direction != 0.0,
+            lambda c: c.conditions.world.hole_tilt > 0.0, "--hole-tilt > 0 (it is the direction of the tilt)"),
+    _Effect("--latency-tuning", lambda c: not c.conditions.model.latency_tuned,
+            lambda c: c.conditions.sensing.delay > 0.0,
+            "--sensor-delay > 0 (it sets the law's damping under a delay; without one it changes nothing)"),
+)  # fmt: skip
+
+
+def refuse_idle_flags(given: Mapping[str, Any], configs: Sequence[Any], axis: str | None = None) -> None:
+    """Refuse a condition flag that would change nothing (:data:`IDLE_FLAGS`).
+
+    Args:
+        given: The flags as typed, by flag.
+        configs: The trial's or sweep's config, or a study's every level's sweep.
+        axis: A study's axis: its levels are refused (``--levels``) where one of them would change
+            nothing; another flag only where it would change nothing at every level.
+
+    Raises:
+        InvalidParameterError: Naming the flag (or ``--levels``) and what it needs.
+    """
+    for effect in IDLE_FLAGS:
+        departing = [c for c in configs if effect.departs(c)]
+        if effect.flag.lstrip("-") == axis:
+            if any(not effect.applies(c) for c in departing):
+                raise InvalidParameterError(
+                    "--levels",
+                    given.get("--levels"),
+                    f"levels of {axis} away from its default only with {effect.needs}",
+                )
+        elif departing and not any(effect.applies(c) for c in departing):
+            raise InvalidParameterError(effect.flag, given.get(effect.flag), f"only with {effect.needs}")
+
+
+def check_backend(backend: str, workers: int | None, address: str | None) -> None:
+    """Refuse an unknown ``--backend``, and ``--workers`` or ``--address`` where the backend takes none.
+
+    A local sweep runs ``--workers`` processes here and connects to no cluster; Ray schedules one
+    trial per CPU of its cluster at ``--address``.
+
+    Raises:
+        UnknownNameError: ``--backend`` names no backend; the message lists the known ones.
+        InvalidParameterError: A flag the backend does not use, naming it.
+    """
+    if backend not in BACKENDS:
+        raise UnknownNameError("--backend", backend, BACKENDS)
+    if backend != "local" and workers is not None:
+        raise InvalidParameterError(
+            "--workers",
+            workers,
+            f"only with --backend local (--backend {backend} runs one trial per CPU of its cluster)",
+        )
+    if backend == "local" and address is not None:
+        raise InvalidParameterError(
+            "--address", address, "only with --backend ray (a local sweep connects to no cluster)"
+        )
+
+
+def _refuse_other_methods_options(options: Mapping[str, Any], methods: Sequence[str], flag: str) -> None:
+    """Refuse a strategy's option given where that strategy does not run: it would change nothing."""
+    for entry, option in STRATEGIES.options():
+        if options.get(option.flag) is not None and entry.name not in methods:
+            where = f"{flag} {entry.name}" if flag == "--method" else f"{entry.name} among {flag}"
+            raise InvalidParameterError(
+                option.flag, options[option.flag],
+                f"only with {where}: it sets the {entry.name} strategy's {option.field}, and this runs "
+                f"{', '.join(methods)}",
+            )  # fmt: skip
 
 
 def study_axes() -> dict[str, tuple[Flag, tuple[str, ...]]]:
@@ -614,7 +821,7 @@ def _preset_study(labels: tuple[str, ...], levels: str, sweep_flags: Mapping[str
     Each level replaces the conditions and the sensor noise (and the peg-plate friction where a
     preset sets it); the study's explicit flags still apply on top.
     """
-    base = sweep_config(**sweep_flags)
+    base = sweep_config(**sweep_flags, check_idle=False)
     options = dict(sweep_flags.get("condition_options") or {})
     noise = {"--q-noise": sweep_flags.get("q_noise"), "--dq-noise": sweep_flags.get("dq_noise"),
              "--tau-noise": sweep_flags.get("tau_noise")}  # fmt: skip
@@ -626,9 +833,17 @@ def _preset_study(labels: tuple[str, ...], levels: str, sweep_flags: Mapping[str
             conditions, sensor_noise, friction = conditions_from_flags(options | noise | {"--preset": name})
         scene = base.scene if friction is None else dataclasses.replace(base.scene, friction=friction)
         values.append({"conditions": conditions, "noise": sensor_noise, "scene": scene})
-    return _study(
-        levels, None, axis="preset", path=(), levels=tuple(values), labels=labels, unit="", sweep=base
-    )
+    given = _study_given(sweep_flags)
+    study = _study(levels, None, given, axis="preset", path=(), levels=tuple(values), labels=labels, unit="",
+                   sweep=base)  # fmt: skip
+    refuse_idle_flags(given | {"--levels": levels}, [level_sweep(study, v) for v in study.levels], "preset")
+    return study
+
+
+def _study_given(sweep_flags: Mapping[str, Any]) -> dict[str, Any]:
+    """A study's condition, noise and strategy flags as typed, by flag (None: not given)."""
+    return _with_noise({**(sweep_flags.get("condition_options") or {}), **(sweep_flags.get("strategy_options") or {})},
+                       sweep_flags.get("q_noise"), sweep_flags.get("dq_noise"), sweep_flags.get("tau_noise"))  # fmt: skip
 
 
 def _level_labels(levels: str, allowed: str) -> tuple[str, ...]:
@@ -639,20 +854,43 @@ def _level_labels(levels: str, allowed: str) -> tuple[str, ...]:
     return labels
 
 
-def _study(text: str, flag: Flag | None, **fields: Any) -> StudyConfig:
+def _study(text: str, flag: Flag | None, given: Mapping[str, Any], **fields: Any) -> StudyConfig:
     """A :class:`StudyConfig` of ``fields``, its refusals named as ``--levels``'s.
 
     A level out of range or two equal levels are refused again naming ``--levels`` (the text as
-    typed), a bound in the axis flag's unit.
+    typed), a bound in the axis flag's unit. A level at which another flag's value is refused (a
+    robot without the joint friction ``--preset realistic`` sets) names that level, that flag,
+    where its value came from (``given``: the study's flags as typed) and what it must be there.
     """
     try:
         return StudyConfig(**fields)
+    except UnknownNameError as exc:
+        raise InvalidParameterError(
+            "--levels", text, f"levels of {fields['axis']}, each one of {', '.join(exc.known)}"
+        ) from None
     except InvalidParameterError as exc:
-        if isinstance(exc.bound, Bound) and flag is not None:
-            allowed = f"levels of {fields['axis']}, each {exc.bound.allowed(1.0 / flag.scale, flag.unit)}"
+        axis, other = fields["axis"], _flag_for(exc)
+        if other is not None and other != flag and exc.owner is not StudyConfig:
+            label = next(label for label, level in zip(fields["labels"], fields["levels"], strict=True)
+                         if _refuses(fields | {"levels": (level,), "labels": (label,)}))  # fmt: skip
+            allowed = (
+                f"levels of {axis} at which {_source(other, exc.value, given, axis)} is allowed: at {axis}={label}, "
+                f"{other.flag} must be {_allowed(exc, other, given)}"
+            )
+        elif isinstance(exc.bound, Bound) and flag is not None:
+            allowed = f"levels of {axis}, each {exc.bound.allowed(1.0 / flag.scale, flag.unit)}"
         else:
-            allowed = f"levels of {fields['axis']}: {exc.allowed}"
+            allowed = f"levels of {axis}: {exc.allowed}"
         raise InvalidParameterError("--levels", text, allowed) from None
+
+
+def _refuses(fields: Mapping[str, Any]) -> bool:
+    """Whether :class:`StudyConfig` refuses ``fields``."""
+    try:
+        StudyConfig(**fields)
+    except InvalidParameterError:
+        return True
+    return False
 
 
 def study_config(axis: str, levels: str, **sweep_flags: Any) -> StudyConfig:
@@ -696,6 +934,9 @@ def study_config(axis: str, levels: str, **sweep_flags: Any) -> StudyConfig:
         values = tuple(parse(x) for x in labels)
     except (ValueError, KeyError):
         raise InvalidParameterError("--levels", levels, allowed) from None
-    base = sweep_config(**sweep_flags)
-    return _study(levels, flag, axis=axis, path=path, levels=values, labels=labels, unit=flag.unit, sweep=base,
-                  scale_grid_with_peg=axis in ("peg-radius", "peg-shape", "peg-size"))  # fmt: skip
+    base = sweep_config(**sweep_flags, check_idle=False)
+    given = _study_given(sweep_flags)
+    study = _study(levels, flag, given, axis=axis, path=path, levels=values, labels=labels, unit=flag.unit,
+                   sweep=base, scale_grid_with_peg=axis in ("peg-radius", "peg-shape", "peg-size"))  # fmt: skip
+    refuse_idle_flags(given | {"--levels": levels}, [level_sweep(study, v) for v in study.levels], axis)
+    return study

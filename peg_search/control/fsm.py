@@ -100,7 +100,8 @@ class FsmConfig:
             of {P}'s height as seen while settling after contact (zero without sensor noise) [-].
         insert_margin: Fully inserted means {P} within this of the nominal hole depth [m].
         insert_timeout: Fail if Insert lasts longer than this [s].
-        retries: Resets allowed after a failure (paper: 0) [-].
+        retries: Resets allowed after a failure (paper: 0) [-], at most 100 (every reset searches
+            again within the same time limit).
         reset_time: Time to lift back to the start in Reset [s].
         free_gains: Impedance gains away from contact.
         press_gains: Impedance gains while pressing on the plate.
@@ -116,7 +117,7 @@ class FsmConfig:
     noise_margin: float = 6.0
     insert_margin: float = bounded(0.002, unit="m", low=0.0)
     insert_timeout: float = bounded(5.0, unit="s", low=0.0)
-    retries: int = bounded(0, low=0, integer=True)
+    retries: int = bounded(0, low=0, high=100, integer=True)
     reset_time: float = bounded(1.5, unit="s", low=0.0)
     free_gains: ImpedanceGains = field(default=FREE_GAINS)
     press_gains: ImpedanceGains = field(default=PRESS_GAINS)

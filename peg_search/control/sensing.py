@@ -40,14 +40,20 @@ class SensorNoise:
     """Zero-mean Gaussian noise added to each reading; the default is none.
 
     Attributes:
-        q_std: Standard deviation on each joint position [rad].
-        dq_std: Standard deviation on each joint velocity [rad/s].
-        tau_ext_std: Standard deviation on each external joint torque [N m].
+        q_std: Standard deviation on each joint position [rad], at most 0.01 rad (0.57 deg: some
+            6 mm at a flange 0.6 m from the joint, six times the paper's clearance; the studies
+            reach 1e-4 rad).
+        dq_std: Standard deviation on each joint velocity [rad/s], at most 1 rad/s (faster than
+            the arm moves while it searches).
+        tau_ext_std: Standard deviation on each external joint torque [N m], at most 10 N m
+            (twenty times the 0.5 N m the studies reach).
     """
 
-    q_std: float = bounded(0.0, unit="rad", low=0.0)
-    dq_std: float = bounded(0.0, unit="rad/s", low=0.0)
-    tau_ext_std: float = bounded(0.0, unit="N m", low=0.0)
+    q_std: float = bounded(0.0, unit="rad", low=0.0, high=0.01, note="0.01 rad is some 6 mm at the flange")
+    dq_std: float = bounded(0.0, unit="rad/s", low=0.0, high=1.0)
+    tau_ext_std: float = bounded(
+        0.0, unit="N m", low=0.0, high=10.0, note="twenty times what the studies reach"
+    )
 
     def __post_init__(self) -> None:
         validate(self)
@@ -85,9 +91,9 @@ class SensingConditions:
     FSM both see that reading.
 
     Attributes:
-        tau_bias: Magnitude of a constant offset on each joint's tau_ext [N m]; its signs are drawn
-            once per trial from the seed, by a generator of its own (the noise's draws stay as
-            they were).
+        tau_bias: Magnitude of a constant offset on each joint's tau_ext [N m], at most 10 N m
+            (the studies reach 3 N m); its signs are drawn once per trial from the seed, by a
+            generator of its own (the noise's draws stay as they were).
         delay: Age of every reading, q, dq and tau_ext alike, when it reaches the robot [s]; a
             whole number of 1 ms steps, up to 100 ms.
         tau_ext_source: ``ideal`` (the simulator's joint torques of the contacts alone, as if the
@@ -98,7 +104,7 @@ class SensingConditions:
             first-order lag of time constant 1/K_O.
     """
 
-    tau_bias: float = bounded(0.0, unit="N m", low=0.0)
+    tau_bias: float = bounded(0.0, unit="N m", low=0.0, high=10.0, note="the studies reach 3 N m")
     delay: float = bounded(0.0, unit="s", low=0.0, high=0.1)
     tau_ext_source: str = bounded("ideal", choices=TAU_EXT_SOURCES)
     observer_gain: float = bounded(100.0, unit="1/s", low=0.0, high=1000.0, low_open=True)

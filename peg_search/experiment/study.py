@@ -24,6 +24,7 @@ from peg_search.experiment.backends import Backend
 from peg_search.experiment.report import method_summary
 from peg_search.experiment.storage import DATABASE, ResultsStore, StoreError, TrialRow, replacing
 from peg_search.experiment.sweep import SweepConfig, run_sweep
+from peg_search.experiment.trial import fit_pitch_to_clearance
 
 __all__ = [
     "STUDY_FILE",
@@ -108,12 +109,10 @@ def level_sweep(study: StudyConfig, level: Any) -> SweepConfig:
     else:
         changes = dict(level)
     scene = changes.get("scene", study.sweep.scene)
-    strategies = dict(study.sweep.strategies)
-    for method, config in strategies.items():
-        pitch = getattr(config, "pitch", None)
-        if pitch is not None and pitch >= scene.clearance:
-            strategies[method] = dataclasses.replace(config, pitch=0.8 * scene.clearance)
-    changes["strategies"] = strategies
+    changes["strategies"] = {
+        method: fit_pitch_to_clearance(config, scene.clearance)
+        for method, config in study.sweep.strategies.items()
+    }
     if study.scale_grid_with_peg:
         ratio = scene.peg_half_width / study.sweep.scene.peg_half_width
         changes |= {"dr_min": study.sweep.dr_min * ratio, "dr_max": study.sweep.dr_max * ratio}

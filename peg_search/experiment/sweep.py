@@ -26,7 +26,13 @@ from peg_search.experiment.backends import Backend, make_backend
 from peg_search.experiment.conditions import Conditions
 from peg_search.experiment.displacements import Displacement, paper_displacements, random_displacements
 from peg_search.experiment.storage import ResultsStore, TrialRow, log_folder, write_files
-from peg_search.experiment.trial import TrialConfig, check_strategy_for_scene, strategy_parameters
+from peg_search.experiment.trial import (
+    MAX_SEED,
+    MAX_TIME_LIMIT,
+    TrialConfig,
+    check_strategy_for_scene,
+    strategy_parameters,
+)
 from peg_search.experiment.worker import SweepTask, TaskOutput
 from peg_search.sim.config import SceneConfig, WorldConditions, without_later_defaults
 from peg_search.sim.robots import DEFAULT_ROBOT, joint_friction, robot_named
@@ -34,12 +40,19 @@ from peg_search.strategies import STRATEGIES
 from peg_search.validation import BOUND_KEY, Bound, bounded, validate
 
 __all__ = [
-    "GRIDS", "PAPER_DR_RANGE_MM", "PAPER_PEG_RADIUS", "SweepConfig", "displacements", "grid", "paper_dr_range",
-    "run_sweep", "video_keys",
+    "GRIDS", "MAX_ANGLES", "MAX_DRAWS", "MAX_RADII", "MAX_WORKERS", "PAPER_DR_RANGE_MM", "PAPER_PEG_RADIUS",
+    "WORKERS_PER_CORE", "SweepConfig", "displacements", "grid", "paper_dr_range", "run_sweep", "video_keys",
 ]  # fmt: skip
 
 #: The displacement sets a sweep runs: the paper's grid, or random draws over its annulus (held out).
 GRIDS = ("paper", "random")
+#: Most worker processes per core of this machine [-]: more only wait for a core, each holding a
+#: MuJoCo model and up to four rigs in memory.
+WORKERS_PER_CORE = 4
+#: Most worker processes of a local sweep [-].
+MAX_WORKERS = WORKERS_PER_CORE * (os.cpu_count() or 1)
+#: Most radii, angles and random draws of a grid [-] (the paper's has 10 x 60 = 600 trials).
+MAX_RADII, MAX_ANGLES, MAX_DRAWS = 1000, 3600, 1_000_000
 
 
 @dataclass(frozen=True)
@@ -48,20 +61,22 @@ class SweepConfig:
 
     Attributes:
         methods: Strategy names, run in this order.
-        radii: Number of dr values, evenly from ``dr_min`` to ``dr_max`` (the paper's grid only) [-].
+        radii: Number of dr values, evenly from ``dr_min`` to ``dr_max`` (the paper's grid only),
+            at most :data:`MAX_RADII` [-].
         angles: Number of theta values, ``numpy.linspace(-pi, pi, angles)`` (both ends, as the
-            paper's grid; the paper's grid only) [-].
+            paper's grid; the paper's grid only), at most :data:`MAX_ANGLES` [-].
         dr_min: Smallest |e| [m].
         dr_max: Largest |e| [m].
         scene: Geometry and contact parameters.
         fsm: FSM parameters.
-        time_limit: Time limit of each trial [s].
+        time_limit: Time limit of each trial [s], at most
+            :data:`~peg_search.experiment.trial.MAX_TIME_LIMIT`.
         noise: Sensor noise of every trial.
         strategies: Each method's strategy config (its own dataclass); a method not named here runs
             with its defaults.
         seed: Seed of each trial of the paper's grid; 0 with the random one, whose trials each
             draw their own from ``grid_seed`` [-].
-        workers: Worker processes [-].
+        workers: Worker processes [-], at most :data:`MAX_WORKERS` (4 per core of this machine).
         logs: Whether each trial's log is written beside the store.
         conditions: Reality conditions of every trial; the default is the ideal world.
         video_every: Render a video of every this many-th trial of the grid, in :func:`grid`'s
@@ -74,7 +89,7 @@ class SweepConfig:
             (:func:`~peg_search.experiment.displacements.random_displacements`), stored as
             (method, draw index, 0).
         grid_seed: Seed of the random grid's draws and trial seeds; 0 with the paper's [-].
-        n: Number of the random grid's draws; None with the paper's [-].
+        n: Number of the random grid's draws, at most :data:`MAX_DRAWS`; None with the paper's [-].
     """
 
     #: Fields added after sweeps were stored, left out of :meth:`experiment` at their defaults
@@ -82,25 +97,27 @@ class SweepConfig:
     later_fields: ClassVar[tuple[str, ...]] = ("grid", "grid_seed", "n")
 
     methods: tuple[str, ...] = ("tilt", "spiral")
-    radii: int = bounded(10, low=1, integer=True)
-    angles: int = bounded(60, low=1, integer=True)
+    radii: int = bounded(10, low=1, high=MAX_RADII, integer=True)
+    angles: int = bounded(60, low=1, high=MAX_ANGLES, integer=True)
     dr_min: float = bounded(0.00667, unit="m", low=0.0)
     dr_max: float = bounded(0.015, unit="m", low=0.0)
     scene: SceneConfig = field(default_factory=SceneConfig)
     fsm: FsmConfig = field(default_factory=FsmConfig)
-    time_limit: float = bounded(150.0, unit="s", low=0.0, low_open=True)
+    time_limit: float = bounded(150.0, unit="s", low=0.0, high=MAX_TIME_LIMIT, low_open=True)
     noise: SensorNoise = field(default_factory=SensorNoise)
     strategies: dict[str, Any] = field(default_factory=dict)
-    seed: int = bounded(0, low=0, integer=True)
+    seed: int = bounded(0, low=0, high=MAX_SEED, integer=True)
     workers: int = field(
-        default_factory=lambda: os.cpu_count() or 1, metadata={BOUND_KEY: Bound(low=1, integer=True)}
-    )
+        default_factory=lambda: os.cpu_count() or 1,
+        metadata={BOUND_KEY: Bound(low=1, high=MAX_WORKERS, integer=True,
+                                   note=f"{WORKERS_PER_CORE} per core of this machine's {os.cpu_count() or 1}")},
+    )  # fmt: skip
     logs: bool = True
     conditions: Conditions = field(default_factory=Conditions)
     video_every: int | None = bounded(None, low=1, integer=True, optional=True)
     grid: str = bounded("paper", choices=GRIDS)
-    grid_seed: int = bounded(0, low=0, integer=True)
-    n: int | None = bounded(None, low=1, integer=True, optional=True)
+    grid_seed: int = bounded(0, low=0, high=MAX_SEED, integer=True)
+    n: int | None = bounded(None, low=1, high=MAX_DRAWS, integer=True, optional=True)
 
     def __post_init__(self) -> None:
         known = ", ".join(sorted(STRATEGIES))

@@ -36,11 +36,15 @@ from peg_search.strategies.base import BeliefSnapshot
 from peg_search.validation import Bound, bounded, validate, validate_for_scene
 
 __all__ = [
+    "MAX_SEED",
+    "MAX_TIME_LIMIT",
+    "PITCH_PER_CLEARANCE",
     "TrialConfig",
     "TrialLog",
     "TrialResult",
     "TrialRunner",
     "check_strategy_for_scene",
+    "fit_pitch_to_clearance",
     "nominal_geometry",
     "robot_fsm",
     "robot_knowledge",
@@ -51,6 +55,11 @@ __all__ = [
 
 #: FSM rate [Hz] (paper Sec. VI-A).
 FSM_RATE = 50.0
+#: The longest time limit of a trial [s]: a simulated hour (the paper's is 150 s; the default
+#: spiral reaches its end in about 200 s, one at 0.8 of a 0.1 mm clearance in about 2,000 s).
+MAX_TIME_LIMIT = 3600.0
+#: The largest seed [-]: a 32-bit word, as the random grid's trial seeds.
+MAX_SEED = 2**32 - 1
 
 
 @dataclass(frozen=True)
@@ -64,9 +73,10 @@ class TrialConfig:
         scene: Geometry and contact parameters.
         fsm: The FSM's parameters.
         strategy: The strategy's config (its own dataclass), or None for its defaults.
-        time_limit: Longest simulated time before the trial counts as failed [s].
+        time_limit: Longest simulated time before the trial counts as failed [s], at most
+            :data:`MAX_TIME_LIMIT`.
         noise: Sensor noise.
-        seed: Seed of everything random in the trial (sensor noise).
+        seed: Seed of everything random in the trial (sensor noise) [-], at most :data:`MAX_SEED`.
         log_every: Log one sample every this many 1 ms steps [-] (10: 100 Hz).
         success_margin: Success (from the simulation's truth) needs {P} within this of the hole's
             bottom [m]; a little more lenient than the FSM's own 2 mm, so that it catches a wrong
@@ -81,9 +91,9 @@ class TrialConfig:
     scene: SceneConfig = field(default_factory=SceneConfig)
     fsm: FsmConfig = field(default_factory=FsmConfig)
     strategy: Any = None
-    time_limit: float = bounded(150.0, unit="s", low=0.0, low_open=True)
+    time_limit: float = bounded(150.0, unit="s", low=0.0, high=MAX_TIME_LIMIT, low_open=True)
     noise: SensorNoise = field(default_factory=SensorNoise)
-    seed: int = bounded(0, low=0, integer=True)
+    seed: int = bounded(0, low=0, high=MAX_SEED, integer=True)
     log_every: int = bounded(10, low=1, integer=True)
     success_margin: float = bounded(0.003, unit="m", low=0.0)
     conditions: Conditions = field(default_factory=Conditions)
@@ -172,6 +182,28 @@ def check_strategy_for_scene(strategy: Any, scene: SceneConfig) -> None:
         if exc.owner is not NominalGeometry:
             raise
         raise type(exc)(exc.name, exc.value, exc.allowed, bound=exc.bound, owner=SceneConfig) from None
+
+
+#: A blind strategy's pitch where it does not fit below the clearance: this fraction of the clearance
+#: (the default spiral's 0.8 mm at the paper's 1 mm) [-].
+PITCH_PER_CLEARANCE = 0.8
+
+
+def fit_pitch_to_clearance(strategy: Any, clearance: float) -> Any:
+    """``strategy`` with its ``pitch`` at :data:`PITCH_PER_CLEARANCE` of ``clearance`` where it is not below it.
+
+    A blind strategy whose pitch reaches the diametral clearance could step over the hole; a study
+    level or a trial whose clearance its default pitch does not fit runs it at 0.8 of the clearance.
+    A config without a pitch, or whose pitch fits, is returned as it is.
+
+    Args:
+        strategy: A strategy's config.
+        clearance: The scene's diametral clearance [m].
+    """
+    pitch = getattr(strategy, "pitch", None)
+    if pitch is None or pitch < clearance:
+        return strategy
+    return dataclasses.replace(strategy, pitch=PITCH_PER_CLEARANCE * clearance)
 
 
 def robot_knowledge(config: TrialConfig) -> RobotKnowledge:

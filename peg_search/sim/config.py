@@ -44,7 +44,8 @@ class SceneConfig:
             see docs/model.md, traps, on primitive cylinders).
         peg_length: Length of the peg from the flange to its end face [m].
         peg_mass: Mass of the peg [kg].
-        friction: Sliding friction coefficient of every peg-plate contact [-].
+        friction: Sliding friction coefficient of every peg-plate contact [-], at most 2 (dry
+            steel on steel is about 0.4-0.8; 2 is beyond any dry pair of metals).
         hole_position: Centre of the hole's top {H} in the world frame [m]; None: the robot's
             (:attr:`peg_search.sim.robots.Robot.hole_position_in_world`), filled in at construction.
         ring_width: Radial width of each wall box [m].
@@ -73,7 +74,7 @@ class SceneConfig:
     peg_sides: int = bounded(48, low=48, integer=True)
     peg_length: float = bounded(0.060, unit="m", low=0.0, low_open=True)
     peg_mass: float = bounded(0.05, unit="kg", low=0.0, low_open=True)
-    friction: float = bounded(0.4, low=0.0)
+    friction: float = bounded(0.4, low=0.0, high=2.0, note="2 is beyond any dry pair of metals")
     hole_position: tuple[float, float, float] = bounded(None, unit="m", size=3)
     ring_width: float = bounded(0.040, unit="m", low=0.0, low_open=True)
     joint_damping: float = bounded(None, unit="N m s/rad", low=0.0)

@@ -19,7 +19,20 @@ from peg_search.control.impedance import Command, ImpedanceGains
 from peg_search.control.sensing import Observation
 from peg_search.shapes import Footprint
 
-__all__ = ["BeliefSnapshot", "SceneGeometry", "SearchAction", "SearchContext", "SearchStrategy"]
+__all__ = [
+    "MAX_PATH_SPEED",
+    "BeliefSnapshot",
+    "SceneGeometry",
+    "SearchAction",
+    "SearchContext",
+    "SearchStrategy",
+]
+
+#: The fastest a strategy may drag the peg over the plate [m/s]: at 0.1 m/s the 50 Hz FSM moves
+#: its set point 2 mm a tick, twice the paper's clearance, so a path sampled that coarsely no
+#: longer passes near each of its points; it is six times the default spiral's speed at its end
+#: (0.8 rad/s x 20.5 mm) and five times the Lissajous default.
+MAX_PATH_SPEED = 0.1
 
 
 class SceneGeometry(Protocol):

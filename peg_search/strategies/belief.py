@@ -23,7 +23,13 @@ import numpy as np
 from peg_search.control.dynamics import PegKinematics
 from peg_search.control.impedance import Command, ImpedanceGains, rpy_of
 from peg_search.control.sensing import Observation
-from peg_search.strategies.base import BeliefSnapshot, SearchAction, SearchContext, SearchStrategy
+from peg_search.strategies.base import (
+    MAX_PATH_SPEED,
+    BeliefSnapshot,
+    SearchAction,
+    SearchContext,
+    SearchStrategy,
+)
 from peg_search.strategies.belief_model import (
     GridBelief,
     MoveObservation,
@@ -53,11 +59,12 @@ class BeliefConfig:
     """Parameters of the belief search (``docs/belief.md`` says how each was chosen or measured).
 
     Attributes:
-        force: Peak downward rim force of a push [N].
+        force: Peak downward rim force of a push [N], at most 200 N (twice the boost's 100 N).
         seat_time: Pressing at the centre before a push; the mean pose over its second half is the
             reference the tilt is measured from [s].
-        ramp_time: Rim force ramp from 0 to ``force`` [s].
-        hold_time: Time the peak force is held; a push without a tilt takes all of it [s].
+        ramp_time: Rim force ramp from 0 to ``force`` [s], at most 10 s.
+        hold_time: Time the peak force is held; a push without a tilt takes all of it [s], at most
+            10 s (twelve pushes of 10 s would fill most of the paper's 150 s).
         release_time: Rim force back to 0 while the roll and pitch stiffness rises, after a tilt [s].
         flat_release_time: The same after a push that did not tilt (the peg is still flat) [s].
         settle_time: Pressing at the centre after a push, before a Move [s].
@@ -88,7 +95,8 @@ class BeliefConfig:
         move_confidence: b's mass within the drop radius of its mode needed to Move, else push [-].
         retilt_confidence: A polygonal peg only: after a tilt from where the peg is, the P(o_i) that
             suffices to Move (another tilt from there refits the same chord) [-].
-        move_speed: Peak speed of a Move [m/s].
+        move_speed: Peak speed of a Move [m/s], at most
+            :data:`~peg_search.strategies.base.MAX_PATH_SPEED` (0.1 m/s).
         move_accel: Peak acceleration of a Move [m/s^2].
         lead: The Move's command runs this far ahead of the stop point, for the friction lag of the
             peg behind x_d [m].
@@ -101,7 +109,8 @@ class BeliefConfig:
         miss: mu: probability that the peg passes within ``drop_radius`` without dropping [-].
         rule_out: A hypothesis whose log-likelihood falls below this is ruled out; when all are,
             the search fails [-].
-        max_probes: Pushes allowed per approach before the search fails [-].
+        max_probes: Pushes allowed per approach before the search fails [-], at most 1000 (a push
+            takes about a second).
         pivot_angle: Round pegs: a tilted line within ``tilt_margin`` of the pushed rim point whose normal is
             within this of the pushed radius is a pivot about the point, not a chord (o_s); any
             line within half the margin is [rad].
@@ -142,10 +151,10 @@ class BeliefConfig:
             drop square (``docs/shapes.md``) [rad].
     """
 
-    force: float = bounded(60.0, unit="N", low=0.0, low_open=True)
+    force: float = bounded(60.0, unit="N", low=0.0, high=200.0, low_open=True)
     seat_time: float = bounded(0.15, unit="s", low=0.0)
-    ramp_time: float = bounded(0.1, unit="s", low=0.0, low_open=True)
-    hold_time: float = bounded(0.6, unit="s", low=0.0)
+    ramp_time: float = bounded(0.1, unit="s", low=0.0, high=10.0, low_open=True)
+    hold_time: float = bounded(0.6, unit="s", low=0.0, high=10.0)
     release_time: float = bounded(0.15, unit="s", low=0.0)
     flat_release_time: float = bounded(0.1, unit="s", low=0.0)
     settle_time: float = bounded(0.1, unit="s", low=0.0)
@@ -172,7 +181,7 @@ class BeliefConfig:
     outlier: float = bounded(1e-3, low=0.0, high=1.0)
     move_confidence: float = bounded(0.5, low=0.0, high=1.0)
     retilt_confidence: float = bounded(0.1, low=0.0, high=1.0)
-    move_speed: float = bounded(0.04, unit="m/s", low=0.0, low_open=True)
+    move_speed: float = bounded(0.04, unit="m/s", low=0.0, high=MAX_PATH_SPEED, low_open=True)
     move_accel: float = bounded(0.3, unit="m/s^2", low=0.0, low_open=True)
     lead: float = bounded(0.0015, unit="m", low=0.0)
     stop_sigmas: float = bounded(2.0, low=0.0)
@@ -181,7 +190,7 @@ class BeliefConfig:
     drop_width: float = bounded(0.00005, unit="m", low=0.0, low_open=True)
     miss: float = bounded(0.05, low=0.0, high=1.0, low_open=True, high_open=True)
     rule_out: float = bounded(-20.0, high=0.0, high_open=True)
-    max_probes: int = bounded(12, low=1, integer=True)
+    max_probes: int = bounded(12, low=1, high=1000, integer=True)
     pivot_angle: float = bounded(math.radians(15.0), unit="rad", low=0.0, high=math.pi)
     max_offset_std: float = bounded(0.001, unit="m", low=0.0, low_open=True)
     grown_tilt: float = bounded(math.radians(1.5), unit="rad", low=0.0)

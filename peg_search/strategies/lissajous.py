@@ -18,6 +18,7 @@ from typing import ClassVar
 import numpy as np
 
 from peg_search.errors import InvalidParameterError
+from peg_search.strategies.base import MAX_PATH_SPEED
 from peg_search.strategies.blind import BlindPathSearch
 from peg_search.validation import bounded, validate
 
@@ -32,14 +33,15 @@ class LissajousConfig:
         amplitude: A, half-width of the square the curve fills [m].
         frequency_a: a, the x frequency in cycles per period [-].
         frequency_b: b, the y frequency in cycles per period [-] (coprime with a).
-        speed: Mean path speed [m/s].
+        speed: Mean path speed [m/s], at most :data:`~peg_search.strategies.base.MAX_PATH_SPEED`
+            (0.1 m/s, which the 50 Hz FSM still samples finer than twice the clearance).
         cycles: Number of periods before the search gives up [-].
     """
 
     amplitude: float = bounded(0.0155, unit="m", low=0.0, low_open=True)
     frequency_a: int = bounded(40, low=1, integer=True)
     frequency_b: int = bounded(41, low=1, integer=True)
-    speed: float = bounded(0.02, unit="m/s", low=0.0, low_open=True)
+    speed: float = bounded(0.02, unit="m/s", low=0.0, high=MAX_PATH_SPEED, low_open=True)
     cycles: float = bounded(1.0, low=0.0, low_open=True)
 
     def __post_init__(self) -> None:

@@ -15,7 +15,7 @@ from typing import ClassVar, Literal
 
 import numpy as np
 
-from peg_search.strategies.base import SceneGeometry
+from peg_search.strategies.base import MAX_PATH_SPEED, SceneGeometry
 from peg_search.strategies.blind import BlindPathSearch
 from peg_search.validation import Bound, bounded, validate
 
@@ -28,7 +28,10 @@ class SpiralConfig:
 
     Attributes:
         pitch: Radial distance between successive turns [m] (below the diametral clearance).
-        speed: Angular speed [rad/s] with ``mode="angular"``, linear speed [m/s] with ``"linear"``.
+        speed: Angular speed [rad/s] with ``mode="angular"``, linear speed [m/s] with ``"linear"``;
+            the path's speed at ``max_radius`` at most
+            :data:`~peg_search.strategies.base.MAX_PATH_SPEED` (0.1 m/s: at most 4.88 rad/s at the
+            default 20.5 mm), which the 50 Hz FSM still samples finer than twice the clearance.
         mode: ``"angular"`` (constant angular speed) or ``"linear"`` (constant path speed).
         max_radius: The spiral ends at this radius [m].
     """
@@ -40,6 +43,14 @@ class SpiralConfig:
 
     def __post_init__(self) -> None:
         validate(self)
+        angular = self.mode == "angular"
+        high = MAX_PATH_SPEED / self.max_radius if angular else MAX_PATH_SPEED
+        note = f"the path at most {MAX_PATH_SPEED * 1e3:g} mm/s" + (
+            f" at the spiral's end, {self.max_radius * 1e3:g} mm out" if angular else ""
+        )
+        Bound(unit="rad/s" if angular else "m/s", low=0.0, high=high, low_open=True, note=note).check(
+            "speed", self.speed, SpiralConfig
+        )
 
     def validate_for(self, scene: SceneGeometry) -> None:
         """Refuse a pitch that is not below the diametral clearance: the peg could step over the hole."""
