@@ -110,9 +110,11 @@ def test_plot_refuses_a_folder_without_results(tmp_path, capsys):
 def test_a_two_second_video_renders(tmp_path):
     from peg_search.viz.video import record_trial
 
-    path = tmp_path / "trial.mp4"
-    result = record_trial(TrialConfig(dr=0.01, theta=0.0, time_limit=2.0), path, fps=10, size=(96, 128))
-    assert result.outcome == "timeout"
+    path, folder = tmp_path / "trial.mp4", tmp_path / "trial"
+    result = record_trial(
+        TrialConfig(dr=0.01, theta=0.0, time_limit=2.0), folder, path, fps=10, size=(96, 128)
+    )
+    assert result.outcome == "timeout" and load_trial(folder).result["outcome"] == "timeout"
     reader = imageio.get_reader(path)
     frames = reader.count_frames()
     assert 19 <= frames <= 22  # 2 s at 10 fps, real time

@@ -294,7 +294,7 @@ def trial(
     """Run one insertion experiment, print its summary and save its log."""
     from peg_search.cli.flags import checked, output_file, trial_config, trial_folder
     from peg_search.experiment.storage import save_trial
-    from peg_search.experiment.trial import run_trial
+    from peg_search.experiment.trial import TrialResult, run_trial
     from peg_search.validation import Bound
     from peg_search.viz.console import print_trial
     from peg_search.viz.video import VIDEO_SUFFIXES
@@ -314,19 +314,32 @@ def trial(
             f"dr = {dr:g} mm is within the radial clearance ({clearance / 2:g} mm): the peg is aligned, "
             "it is inserted without search."
         )
-    if video is not None:
-        from peg_search.viz.video import record_trial
-
-        result = record_trial(config, video, speed=video_speed)
-    else:
+    if video is None:
         result = run_trial(config)
-    save_trial(result, config, folder)
+        save_trial(result, config, folder)
+    else:
+        from peg_search.viz.console import frame_progress
+        from peg_search.viz.video import VideoError, record_trial
+
+        def saved(result: TrialResult) -> None:  # the trial's folder is written before any frame
+            if not as_json:
+                print_trial(console, result, str(folder))
+
+        try:
+            with frame_progress(Console(stderr=True) if as_json else console) as on_frame:
+                result = record_trial(
+                    config, folder, video, speed=video_speed, on_frame=on_frame, on_saved=saved
+                )
+        except VideoError as exc:
+            raise VideoError(
+                f"{exc}; the trial is saved in {folder} (`peg-search video {folder}` renders it)"
+            ) from None
     if as_json:
         _print_json(result.summary() | {"log_dir": str(folder)})
-    else:
+    elif video is None:
         print_trial(console, result, str(folder))
-        if video is not None:
-            console.print(f"video written to [bold]{video}[/]")
+    else:
+        console.print(f"video written to [bold]{video}[/]")
 
 
 @command
@@ -368,33 +381,61 @@ def video(
     at: Annotated[
         float | None, typer.Option(help="Write only the frame at this simulated time [s], as a PNG.")
     ] = None,
-    shadow_size: Annotated[int, typer.Option("--shadow-size", help="Side of the shadow map [px].")] = 4096,
-    samples: Annotated[int, typer.Option(help="Multisampling of the offscreen buffer.")] = 8,
+    shadow_size: Annotated[
+        int,
+        typer.Option("--shadow-size", help="Side of the shadow map [px]: 0 for no shadows, or 64..16384."),
+    ] = 0,
+    samples: Annotated[
+        int, typer.Option(help="Multisampling of the offscreen buffer, 0..16 (4: smoother lines, slower).")
+    ] = 0,
+    bench: Annotated[
+        int | None,
+        typer.Option(
+            "--bench",
+            help="Time N frames spread over the video, drawn and encoded as the video's into a temporary file, "
+            "and print the ms per frame by part; writes nothing.",
+            show_default=False,
+        ),
+    ] = None,
 ) -> None:
     """Render a saved trial from its log (never simulates): overview beside a tilt close-up."""
     from peg_search.cli.flags import checked, output_file
+    from peg_search.errors import InvalidParameterError
     from peg_search.experiment.storage import load_trial
     from peg_search.validation import Bound
-    from peg_search.viz.video import STILL_SUFFIXES, VIDEO_SUFFIXES, VideoOptions, write_still, write_video
+    from peg_search.viz import video as pictures
+    from peg_search.viz.console import frame_progress
 
     speed = checked("--speed", speed, Bound(low=0.0, low_open=True))
-    options = VideoOptions(
+    options = pictures.VideoOptions(
         fps=fps, speed=speed, size=(height, width), shadow_size=shadow_size, samples=samples
     )
+    if bench is not None and (at is not None or out is not None):
+        raise InvalidParameterError("--bench", bench, "without --at and --out (a benchmark writes nothing)")
     saved = load_trial(run_dir)
     if at is not None:
-        instant = checked("--at", at, Bound(unit="s", low=0.0))
-        path = output_file("--out", out or run_dir / f"frame-{at:g}s.png", STILL_SUFFIXES)
-        sample = write_still(saved, instant, path, options)
+        path = output_file("--out", out or run_dir / f"frame-{at:g}s.png", pictures.STILL_SUFFIXES)
+        sample = pictures.write_still(saved, at, path, options)
         console.print(
             f"frame at {sample.time:g} s (log row {sample.index}, {sample.state}) written to [bold]{path}[/]"
         )
         return
-    path = output_file("--out", out or run_dir / "trial.mp4", VIDEO_SUFFIXES)
-    stats = write_video(saved, path, options)
+    load = os.getloadavg()[0]
+    if bench is not None:
+        with frame_progress(console, "bench") as on_frame:
+            stats = pictures.bench_video(saved, options, bench, on_frame=on_frame)
+        what = f"{stats.frames} frames of the video"
+    else:
+        path = output_file("--out", out or run_dir / "trial.mp4", pictures.VIDEO_SUFFIXES)
+        with frame_progress(console) as on_frame:
+            stats = pictures.write_video(saved, path, options, on_frame=on_frame)
+        what = f"{stats.frames} frames written to [bold]{path}[/] in {stats.wall_s:.1f} s"
+    shadows = f"{shadow_size} px shadow map" if shadow_size else "no shadows"
     console.print(
-        f"{stats.frames} frames written to [bold]{path}[/] in {stats.wall_s:.1f} s: "
-        f"{stats.render_ms_per_frame:.0f} ms per frame to render, {stats.encode_ms_per_frame:.0f} ms to encode"
+        f"{what}: {stats.render_ms_per_frame:.0f} ms per frame to render (scene {stats.scene_ms_per_frame:.0f}, "
+        f"OpenGL {stats.opengl_ms_per_frame:.0f}, text {stats.text_ms_per_frame:.0f}), "
+        f"{stats.encode_ms_per_frame:.0f} ms to encode; {width} x {height}, {samples}x multisampling, {shadows}, "
+        f"load average {load:.2f} before"
     )
 
 

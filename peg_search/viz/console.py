@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from typing import Any
 
 from rich.console import Console
@@ -24,6 +25,7 @@ from peg_search.strategies import StrategyEntry
 
 __all__ = [
     "SweepProgress",
+    "frame_progress",
     "print_benchmark",
     "print_strategies",
     "print_study",
@@ -112,6 +114,28 @@ class SweepProgress:
         text = "  ".join(f"{m} {ok}/{n} ok" for m, (n, ok) in self.counts.items())
         if self.task is not None:
             self.progress.update(self.task, advance=1, description=text)
+
+
+@contextmanager
+def frame_progress(console: Console, label: str = "video") -> Iterator[Callable[[int, int], None]]:
+    """A rich progress bar for a video's frames (done/total, elapsed time, ETA) while inside.
+
+    Yields the ``on_frame`` callback of :func:`peg_search.viz.video.write_video`: called after each
+    frame with the frames done and the frames in all.
+    """
+    progress = Progress(
+        TextColumn("[bold]{task.fields[label]}[/]"), BarColumn(), MofNCompleteColumn(), TextColumn("frames"),
+        TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(), console=console,
+    )  # fmt: skip
+    tasks: list[TaskID] = []
+
+    def frame(done: int, total: int) -> None:
+        if not tasks:
+            tasks.append(progress.add_task("", total=total, label=label))
+        progress.update(tasks[0], completed=done, total=total)
+
+    with progress:
+        yield frame
 
 
 def print_table_i(console: Console, summaries: Sequence[dict[str, Any]], markdown_text: str) -> None:

@@ -23,6 +23,7 @@ that stays readable where the 3-D overlays are small or the peg hides the plate.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from collections.abc import Callable, Sequence
@@ -269,17 +270,33 @@ def caption(
         size: Font size [px].
         width: Width of the band [px]; None spans to the frame's right edge.
     """
+    x, y = where
+    height, full = frame.shape[:2]
+    right = min(full, x + width + 1 if width is not None else full)
+    bottom = min(height, y + len(lines) * (size + 4) + 7)
+    out = frame.copy()
+    if right > x and bottom > y:
+        out[y:bottom, x:right] = _text_band(tuple(lines), size, right - x, bottom - y)
+    return out
+
+
+@functools.lru_cache(maxsize=32)
+def _text_band(lines: tuple[str, ...], size: int, width: int, height: int) -> np.ndarray:
+    """White text lines on black, ``height`` x ``width`` [px], (height, width, 3) uint8, read-only.
+
+    Only the band goes through PIL (a whole frame there and back costs about 10 ms), and a band
+    drawn before is reused: a video's legends are the same in every frame.
+    """
     from PIL import Image, ImageDraw, ImageFont
 
-    image = Image.fromarray(frame)
-    draw = ImageDraw.Draw(image)
+    band = Image.new("RGB", (width, height))
+    draw = ImageDraw.Draw(band)
     font = ImageFont.load_default(size=size)
-    x, y = where
-    band = (x, y, x + width if width is not None else image.width, y + len(lines) * (size + 4) + 6)
-    draw.rectangle(band, fill=(0, 0, 0))
     for i, line in enumerate(lines):
-        draw.text((x + 8, y + 4 + i * (size + 4)), line, fill=(255, 255, 255), font=font)
-    return np.asarray(image)
+        draw.text((8, 4 + i * (size + 4)), line, fill=(255, 255, 255), font=font)
+    pixels = np.array(band)
+    pixels.setflags(write=False)
+    return pixels
 
 
 def _rgb(rgba: RGBA) -> tuple[int, int, int]:
@@ -404,6 +421,8 @@ def top_view_inset(
     draw.text((x0 + 12 + bar, y0 + side - 10 - side // 14), "5 mm", fill=(0, 0, 0), font=font)
     draw.text((x0 + 6, y0 + 4), "top view", fill=(0, 0, 0), font=font)
     draw.rectangle((0, 0, side - 1, side - 1), outline=(0, 0, 0))
-    image = Image.fromarray(frame)
-    image.paste(inset, where)
-    return np.asarray(image)
+    out = frame.copy()
+    x, y = where
+    rows, columns = out[y : y + side, x : x + side].shape[:2]
+    out[y : y + rows, x : x + columns] = np.asarray(inset)[:rows, :columns]
+    return out

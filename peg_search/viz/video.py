@@ -32,14 +32,17 @@ from peg_search.experiment.storage import (
     STILL_SUFFIXES,
     VIDEO_SUFFIXES,
     ResultsStore,
+    check_trial_folder,
     replacing,
-    trial_files,
+    save_trial,
+    trial_parameters,
     video_file,
 )
 from peg_search.experiment.sweep import SweepConfig, video_keys
 from peg_search.experiment.trial import TrialConfig, TrialResult, run_trial
 from peg_search.sim.model import load_scene
 from peg_search.sim.simulator import Replay
+from peg_search.validation import Bound
 from peg_search.viz.gl import offscreen_renderer
 from peg_search.viz.overlays import (
     DEFAULT_LAYERS,
@@ -58,6 +61,7 @@ __all__ = [
     "VideoError",
     "VideoOptions",
     "VideoStats",
+    "bench_video",
     "record_trial",
     "render_sweep_videos",
     "replay_still",
@@ -71,6 +75,13 @@ __all__ = [
 KEY_LIGHT_CUTOFF = 8.0
 #: Opacity of the peg in the close-up, so that the axis lines inside it show [-].
 PEG_ALPHA_CLOSEUP = 0.25
+#: What the frame's size and quality settings allow, by the flag of ``peg-search video`` that sets each.
+_SETTINGS = {
+    "--height": Bound(unit="px", low=16, high=4096, integer=True),
+    "--width": Bound(unit="px", low=32, high=8192, integer=True, note="even: two panels side by side"),
+    "--shadow-size": Bound(unit="px", low=0, high=16384, integer=True, note="0 for no shadows, else >= 64"),
+    "--samples": Bound(low=0, high=16, integer=True),
+}
 
 
 class VideoError(PegSearchError):
@@ -91,8 +102,11 @@ class VideoOptions:
         speed: Simulated seconds per video second [-] (1 is real time).
         size: (height, width) of the whole frame, overview left and close-up right [px].
         exaggeration: Factor on the tilt of the peg axis drawn in the close-up [-].
-        shadow_size: Side of the shadow map [px] (MuJoCo's ``quality/shadowsize``).
-        samples: Multisampling of the offscreen buffer [-] (``quality/offsamples``).
+        shadow_size: Side of the shadow map [px] (MuJoCo's ``quality/shadowsize``); 0, the
+            default, draws no shadows: on a software renderer the shadow passes cost most of a
+            frame (``docs/pictures.md``).
+        samples: Multisampling of the offscreen buffer [-] (``quality/offsamples``); 0, the
+            default, draws none: 4 smooths the edges of the lines at about twice the OpenGL time.
         closeup_distance: Distance of the close-up camera from what it looks at [m].
         closeup_elevation: Elevation of the close-up camera, negative is from above [deg].
     """
@@ -101,8 +115,8 @@ class VideoOptions:
     speed: float = 1.0
     size: tuple[int, int] = (720, 1280)
     exaggeration: float = 10.0
-    shadow_size: int = 4096
-    samples: int = 8
+    shadow_size: int = 0
+    samples: int = 0
     closeup_distance: float = 0.075
     closeup_elevation: float = -8.0
 
@@ -112,16 +126,22 @@ class VideoOptions:
         if not (isinstance(self.speed, int | float) and math.isfinite(self.speed) and self.speed > 0):
             raise InvalidParameterError("--speed", self.speed, "a finite number > 0")
         height, width = self.size
-        if not (16 <= height <= 4096 and 32 <= width <= 8192 and width % 2 == 0):
-            raise InvalidParameterError(
-                "size", self.size, "(height, width) [px], 16..4096 by an even 32..8192"
-            )
-        for flag, value, low, high in (
-            ("--shadow-size", self.shadow_size, 64, 16384),
-            ("--samples", self.samples, 0, 16),
+        settings = {
+            "--height": height,
+            "--width": width,
+            "--shadow-size": self.shadow_size,
+            "--samples": self.samples,
+        }
+        for flag, value in settings.items():
+            bound = _SETTINGS[flag]
+            if not bound.admits(value):
+                raise InvalidParameterError(flag, value, bound.allowed(), bound=bound)
+        for flag, value, refused in (
+            ("--width", width, width % 2 == 1),
+            ("--shadow-size", self.shadow_size, 0 < self.shadow_size < 64),
         ):
-            if not isinstance(value, int) or isinstance(value, bool) or not low <= value <= high:
-                raise InvalidParameterError(flag, value, f"an integer in [{low}, {high}]")
+            if refused:
+                raise InvalidParameterError(flag, value, _SETTINGS[flag].allowed(), bound=_SETTINGS[flag])
         if not (math.isfinite(self.exaggeration) and self.exaggeration >= 1.0):
             raise InvalidParameterError("exaggeration", self.exaggeration, "a finite number >= 1")
 
@@ -130,9 +150,10 @@ def _light_for_pictures(model: mujoco.MjModel, options: VideoOptions, target: np
     """Drawing settings of the replay's own model (its physics is not touched).
 
     The offscreen buffer fits the panels; shadow map size and multisampling as ``options`` say. The
-    key light is narrowed to a cone on the hole, so that its shadow map spends its texels there
-    (the scene's 45 deg cone over 1.7 m leaves about 1 mm per texel: jagged shadows in a close-up);
-    the fill light casts none (two overlapping shadows); the headlight lifts the shadowed side.
+    key light is narrowed to a cone on the hole, so that a shadow map spends its texels there (the
+    scene's 45 deg cone over 1.7 m leaves about 1 mm per texel: jagged shadows in a close-up), and
+    casts a shadow only with a shadow map (``shadow_size`` > 0); the fill light casts none (two
+    overlapping shadows); the headlight lifts the side the key light leaves dark.
     """
     height, width = options.size
     vis = model.vis
@@ -147,6 +168,7 @@ def _light_for_pictures(model: mujoco.MjModel, options: VideoOptions, target: np
             direction = target - model.light_pos[light]
             model.light_dir[light] = direction / np.linalg.norm(direction)
             model.light_cutoff[light] = KEY_LIGHT_CUTOFF
+            model.light_castshadow[light] = options.shadow_size > 0
         else:
             model.light_castshadow[light] = 0
             model.light_diffuse[light] = 0.3
@@ -158,6 +180,12 @@ class TrialPictures:
     Args:
         track: The trial's data.
         options: Sizes, rates and quality.
+
+    Attributes:
+        seconds: Wall time spent so far on the frames drawn, by part [s]: ``scene`` (the arm set to
+            its logged posture, MuJoCo's scene update and the overlays' geoms), ``opengl``
+            (rendering both views and reading their pixels back) and ``text`` (joining the views,
+            the captions and the top view, drawn with PIL).
 
     Raises:
         VideoError: Offscreen rendering is unavailable.
@@ -190,6 +218,7 @@ class TrialPictures:
             height=0.012,
         )
         self._closeup_layers = (*DEFAULT_LAYERS, tilt_axis_layer(options.exaggeration))
+        self.seconds = {"scene": 0.0, "opengl": 0.0, "text": 0.0}
 
     def _free_camera(
         self, distance: float, elevation: float, azimuth: float, height: float
@@ -228,6 +257,7 @@ class TrialPictures:
     def _view(
         self, camera: mujoco.MjvCamera, sample: FrameSample, layers: Sequence[Layer], peg_alpha: float = 1.0
     ) -> np.ndarray:
+        start = time.perf_counter()
         scene = self.replay.update_scene(self._renderer, camera)
         for geom in scene.geoms[: scene.ngeom]:
             if geom.objtype == mujoco.mjtObj.mjOBJ_SITE:  # {P} and {H} markers: the overlays say more
@@ -235,15 +265,22 @@ class TrialPictures:
             elif geom.objtype == mujoco.mjtObj.mjOBJ_GEOM and geom.objid == self._peg_geom:
                 geom.rgba[3] = peg_alpha
         add_layers(scene, self.track, sample, layers)
-        return self._renderer.render()
+        drawn = time.perf_counter()
+        image = self._renderer.render()
+        self.seconds["scene"] += drawn - start
+        self.seconds["opengl"] += time.perf_counter() - drawn
+        return image
 
     def frame(self, instant: float) -> tuple[FrameSample, np.ndarray]:
         """The frame at ``instant`` [s]: the logged row it shows, and the RGB image (h, w, 3)."""
         track, options = self.track, self.options
+        start = time.perf_counter()
         sample = track.sample(instant)
         self.replay.show(sample.q)
+        self.seconds["scene"] += time.perf_counter() - start
         left = self._view(self._overview, sample, DEFAULT_LAYERS)
         right = self._view(self._closeup, sample, self._closeup_layers, PEG_ALPHA_CLOSEUP)
+        start = time.perf_counter()
         image = np.concatenate([left, right], axis=1)
         height, panel = self._panel
         size = max(10, min(18, height // 32))
@@ -271,7 +308,9 @@ class TrialPictures:
             "close-up along the tilt axis" + self._belief_text(sample),
             f"white: plate normal, orange: peg axis, tilt exaggerated x{options.exaggeration:g}",
         ]
-        return sample, caption(image, closeup, where=(panel, height - 2 * (size + 4) - 6), size=size)
+        image = caption(image, closeup, where=(panel, height - 2 * (size + 4) - 6), size=size)
+        self.seconds["text"] += time.perf_counter() - start
+        return sample, image
 
     def _belief_text(self, sample: FrameSample) -> str:
         """What the heat map shows at the frame's instant, or nothing without a belief."""
@@ -297,49 +336,123 @@ class VideoStats(NamedTuple):
         render_ms_per_frame: Mean time to draw one frame, both views, overlays and text [ms].
         encode_ms_per_frame: Mean time to hand one frame to the encoder [ms].
         wall_s: The whole call, with loading the scene and closing the file [s].
+        scene_ms_per_frame: Of the drawing, the mean in MuJoCo's scene update and the overlays'
+            geoms (:attr:`TrialPictures.seconds`) [ms].
+        opengl_ms_per_frame: Of the drawing, the mean in rendering both views and reading their
+            pixels back [ms].
+        text_ms_per_frame: Of the drawing, the mean in the captions and the top view [ms].
     """
 
     frames: int
     render_ms_per_frame: float
     encode_ms_per_frame: float
     wall_s: float
+    scene_ms_per_frame: float
+    opengl_ms_per_frame: float
+    text_ms_per_frame: float
 
 
-def write_video(trial: SavedTrial, path: Path, options: VideoOptions | None = None) -> VideoStats:
+#: Called after each frame written with the frames done so far and the frames in all [-].
+FrameCallback = Callable[[int, int], None]
+
+
+def _write_frames(
+    pictures: TrialPictures, instants: np.ndarray, path: Path, start: float, on_frame: FrameCallback | None
+) -> VideoStats:
+    """Draw the frames at ``instants`` [s] and encode them into ``path`` (through :func:`replacing`).
+
+    Args:
+        pictures: The trial's renderer.
+        instants: The frames' instants [s].
+        path: The video file.
+        start: :func:`time.perf_counter` when the call that times it began [s].
+        on_frame: Called after each frame, or None.
+    """
+    import imageio.v2 as imageio
+
+    count, render, encode = 0, 0.0, 0.0
+    spent = dict(pictures.seconds)
+    try:
+        # closing(): imageio's own context leaves ffmpeg running, still writing, after an error
+        with (
+            replacing(path) as partial,
+            contextlib.closing(
+                imageio.get_writer(partial, fps=pictures.options.fps, macro_block_size=1)
+            ) as writer,
+        ):
+            for instant in instants:
+                t0 = time.perf_counter()
+                _, image = pictures.frame(float(instant))
+                t1 = time.perf_counter()
+                writer.append_data(image)
+                render, encode, count = render + t1 - t0, encode + time.perf_counter() - t1, count + 1
+                if on_frame is not None:
+                    on_frame(count, len(instants))
+    except (OSError, ValueError, RuntimeError) as exc:
+        raise VideoError(f"could not write {path}: {exc}") from None
+    parts = (1e3 * (pictures.seconds[k] - spent[k]) / count for k in ("scene", "opengl", "text"))
+    return VideoStats(count, 1e3 * render / count, 1e3 * encode / count, time.perf_counter() - start, *parts)
+
+
+def write_video(
+    trial: SavedTrial, path: Path, options: VideoOptions | None = None, on_frame: FrameCallback | None = None
+) -> VideoStats:
     """Render a saved trial's video to ``path`` (``.mp4``, or ``.gif``).
 
     The video is written under a temporary name beside ``path`` and renamed onto it at the end
     (:func:`~peg_search.experiment.storage.replacing`): an interrupted render leaves no truncated
     ``path``, and an earlier file there stays until the new one is whole.
 
+    Args:
+        trial: The saved trial.
+        path: The video file.
+        options: How it is made (the defaults of :class:`VideoOptions` if None).
+        on_frame: Called after each frame with the frames done and the frames in all (a progress bar).
+
     Raises:
         VideoError: Rendering is unavailable or the file could not be written.
     """
-    import imageio.v2 as imageio
-
     start = time.perf_counter()
     options = options or VideoOptions()
     _check_suffix(path, VIDEO_SUFFIXES)
     path.parent.mkdir(parents=True, exist_ok=True)
-    count, render, encode = 0, 0.0, 0.0
     with TrialPictures(ReplayTrack.from_saved(trial), options) as pictures:
-        try:
-            # closing(): imageio's own context leaves ffmpeg running, still writing, after an error
-            with (
-                replacing(path) as partial,
-                contextlib.closing(
-                    imageio.get_writer(partial, fps=options.fps, macro_block_size=1)
-                ) as writer,
-            ):
-                for instant in pictures.track.frame_times(options.fps, options.speed):
-                    t0 = time.perf_counter()
-                    _, image = pictures.frame(float(instant))
-                    t1 = time.perf_counter()
-                    writer.append_data(image)
-                    render, encode, count = render + t1 - t0, encode + time.perf_counter() - t1, count + 1
-        except (OSError, ValueError, RuntimeError) as exc:
-            raise VideoError(f"could not write {path}: {exc}") from None
-    return VideoStats(count, 1e3 * render / count, 1e3 * encode / count, time.perf_counter() - start)
+        instants = pictures.track.frame_times(options.fps, options.speed)
+        return _write_frames(pictures, instants, path, start, on_frame)
+
+
+def bench_video(
+    trial: SavedTrial,
+    options: VideoOptions | None = None,
+    frames: int = 30,
+    on_frame: FrameCallback | None = None,
+) -> VideoStats:
+    """What a frame of :func:`write_video` costs, from ``frames`` of its frames spread evenly over it.
+
+    They are drawn and encoded as :func:`write_video` does, into a temporary file that is removed:
+    nothing is written. One frame drawn first, before the timing, builds the renderer's state.
+
+    Args:
+        trial: The saved trial.
+        options: How the video is made (the defaults of :class:`VideoOptions` if None).
+        frames: How many frames are timed (at most the video's) [-].
+        on_frame: Called after each timed frame with the frames done and ``frames``.
+
+    Raises:
+        InvalidParameterError: ``frames`` is not a positive integer.
+        VideoError: Rendering is unavailable.
+    """
+    import tempfile
+
+    start = time.perf_counter()
+    Bound(low=1, integer=True).check("--bench", frames)
+    options = options or VideoOptions()
+    with TrialPictures(ReplayTrack.from_saved(trial), options) as pictures:
+        every = pictures.track.frame_times(options.fps, options.speed)
+        chosen = every[np.unique(np.linspace(0, len(every) - 1, min(frames, len(every))).round().astype(int))]
+        pictures.frame(float(chosen[0]))
+        with tempfile.TemporaryDirectory() as folder:
+            return _write_frames(pictures, chosen, Path(folder) / "bench.mp4", start, on_frame)
 
 
 def replay_video(run_dir: Path, path: Path, options: VideoOptions | None = None) -> VideoStats:
@@ -365,12 +478,17 @@ def write_still(
     Written like :func:`write_video`'s videos: under a temporary name, renamed onto ``path``.
 
     Raises:
+        InvalidParameterError: ``time`` lies outside the trial, [0, its duration] (named ``--at``,
+            the flag of ``peg-search video`` that gives it).
         VideoError: Rendering is unavailable or the file could not be written.
     """
     from PIL import Image
 
+    track = ReplayTrack.from_saved(trial)
+    within = Bound(unit="s", low=0.0, high=track.duration, note=f"the trial lasts {track.duration:g} s")
+    within.check("--at", time)
     _check_suffix(path, STILL_SUFFIXES)
-    with TrialPictures(ReplayTrack.from_saved(trial), options) as pictures:
+    with TrialPictures(track, options) as pictures:
         sample, image = pictures.frame(time)
     path.parent.mkdir(parents=True, exist_ok=True)
     try:
@@ -421,21 +539,41 @@ def render_sweep_videos(
 
 def record_trial(
     config: TrialConfig,
+    folder: Path,
     path: Path,
     speed: float = 1.0,
     fps: int = 30,
     size: tuple[int, int] = (720, 1280),
+    on_frame: FrameCallback | None = None,
+    on_saved: Callable[[TrialResult], None] | None = None,
 ) -> TrialResult:
-    """Run a trial, then render its video from its own files (as :func:`replay_video` would).
+    """Run a trial, save it into ``folder``, then render its video from the files saved there.
+
+    The trial's folder is written before the first frame is drawn (as
+    :func:`~peg_search.experiment.storage.save_trial` writes it): a render that fails or is
+    killed leaves the trial's results on disk, to render again with :func:`replay_video`.
 
     Args:
         config: The experiment.
+        folder: The trial's folder (:func:`~peg_search.experiment.storage.check_trial_folder`:
+            new, empty, or this same trial's).
         path: The video file (``.mp4``, or ``.gif``).
         speed: Simulated seconds per video second [-] (1 is real time).
         fps: Frames per second of the video [1/s].
         size: (height, width) of the frames [px].
+        on_frame: Called after each frame with the frames done and the frames in all.
+        on_saved: Called with the trial's result once its folder is written, before the first frame.
+
+    Raises:
+        StoreError: ``folder`` holds something the trial may not replace (before the trial runs).
+        VideoError: Rendering is unavailable or the video could not be written (the trial is saved).
     """
     options = VideoOptions(fps=fps, speed=speed, size=size)  # checked before the trial runs
+    _check_suffix(path, VIDEO_SUFFIXES)
+    check_trial_folder(folder, trial_parameters(config))
     result = run_trial(config)
-    write_video(SavedTrial.from_files(trial_files(result, config)), path, options)
+    save_trial(result, config, folder)
+    if on_saved is not None:
+        on_saved(result)
+    write_video(load_trial(folder), path, options, on_frame)
     return result
