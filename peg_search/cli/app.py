@@ -364,7 +364,7 @@ def view(
         console.print(f"replayed {replay_in_viewer(run_dir, speed=speed)}")
         return
     config = trial_config(method=method, dr_mm=dr, theta_deg=theta, robot=robot)
-    print_trial(console, view_trial(config, speed=speed))
+    print_trial(console, view_trial(config, speed=speed), config=config)
 
 
 @command
@@ -541,7 +541,8 @@ def sweep(
 ) -> None:
     """Run (or resume) the paper's displacement sweep (or a random held-out set) for each method, then Table I."""
     from peg_search.cli.flags import check_backend, result_folder, sweep_config
-    from peg_search.experiment.report import markdown, write_table_i
+    from peg_search.experiment.describe import conditions_line
+    from peg_search.experiment.report import write_table_i
     from peg_search.experiment.sweep import run_sweep
     from peg_search.viz.console import SweepProgress, print_table_i
     from peg_search.viz.video import render_sweep_videos
@@ -561,7 +562,7 @@ def sweep(
         )
         videos = render_sweep_videos(config, store, on_video=lambda path: console.print(f"video: {path}"))
     summaries, md, csv_path = write_table_i(store)
-    print_table_i(console, summaries, markdown(summaries))
+    print_table_i(console, summaries, conditions_line(store.params()))
     console.print(f"results: {out / 'results.sqlite'}; Table I: {md}, {csv_path}")
     if videos:
         console.print(f"videos: {len(videos)} in {out / 'videos'}")
@@ -656,7 +657,8 @@ def report(
 ) -> None:
     """Show and write Table I (Markdown and CSV) of a sweep beside the paper's, or a study's table."""
     from peg_search.errors import InvalidParameterError
-    from peg_search.experiment.report import markdown, write_study_table, write_table_i
+    from peg_search.experiment.describe import conditions_line
+    from peg_search.experiment.report import write_study_table, write_table_i
     from peg_search.experiment.storage import ResultsStore
     from peg_search.experiment.study import is_study
     from peg_search.viz.console import print_study, print_table_i
@@ -675,10 +677,11 @@ def report(
         )
     store = ResultsStore(directory, create=False)
     summaries, md, csv_path = write_table_i(store)
+    conditions = conditions_line(store.params())
     if as_json:
-        _print_json({"directory": str(directory), "methods": summaries})
+        _print_json({"directory": str(directory), "conditions": conditions, "methods": summaries})
     else:
-        print_table_i(console, summaries, markdown(summaries))
+        print_table_i(console, summaries, conditions)
         console.print(f"written: {md}, {csv_path}")
 
 

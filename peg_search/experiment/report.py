@@ -20,8 +20,10 @@ from peg_search.experiment.storage import ResultsStore, replacing
 
 __all__ = [
     "PAPER_TABLE_I",
+    "display_rows",
     "format_mean_std",
     "method_summary",
+    "metric_stats",
     "table_i",
     "wilson_interval",
     "write_study_table",
@@ -72,7 +74,8 @@ def method_summary(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
         values = [r[metric] for r in source if r[metric] is not None]
         stats = _mean_std(values)
         out[f"{metric}_mean"] = None if stats is None else stats[0]
-        out[f"{metric}_std"] = None if stats is None else stats[1]
+        out[f"{metric}_std"] = None if stats is None else stats[1]  # 0.0 for one value: see _n
+        out[f"{metric}_n"] = len(values)
     outcomes: dict[str, int] = {}
     for r in rows:
         outcomes[r["outcome"]] = outcomes.get(r["outcome"], 0) + 1
@@ -87,27 +90,51 @@ def table_i(store: ResultsStore) -> list[dict[str, Any]]:
     return [method_summary([r for r in rows if r["method"] == m]) for m in methods]
 
 
-def format_mean_std(mean: float | None, std: float | None, digits: int = 2) -> str:
-    """``mean +- std`` to ``digits`` decimals, or ``-`` when undefined."""
-    return "-" if mean is None or std is None else f"{mean:.{digits}f} +- {std:.{digits}f}"
+def format_mean_std(mean: float | None, std: float | None, digits: int = 2, n: int | None = None) -> str:
+    """``mean +- std`` to ``digits`` decimals; ``mean (n=1)`` for one value (no spread); ``-`` when undefined.
+
+    Args:
+        mean: The mean, or None.
+        std: The standard deviation, or None.
+        digits: Decimals shown.
+        n: How many values the mean is of, where known (1: its std is not shown).
+    """
+    if mean is None or std is None:
+        return "-"
+    return f"{mean:.{digits}f} (n=1)" if n == 1 else f"{mean:.{digits}f} +- {std:.{digits}f}"
+
+
+def metric_stats(summary: dict[str, Any]) -> list[tuple[float | None, float | None, int | None]]:
+    """(mean, std, count) of each of :data:`METRICS` in a summary (count None in older summaries)."""
+    return [(summary[f"{m}_mean"], summary[f"{m}_std"], summary.get(f"{m}_n")) for m in METRICS]
+
+
+def display_rows(summaries: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Table I's rows: each method's run, then the paper's where it has one.
+
+    Returns:
+        One mapping per row: ``method``, ``source`` (``this run`` or ``paper``), ``successes``,
+        ``n``, ``ci`` (the 95 % Wilson interval) and ``stats`` (:func:`metric_stats`; the paper's
+        with a count of None).
+    """
+    rows = []
+    for s in summaries:
+        rows.append({"method": s["method"], "source": "this run", "successes": s["successes"], "n": s["n"],
+                     "ci": tuple(s["success_rate_ci95"]), "stats": metric_stats(s)})  # fmt: skip
+        paper = PAPER_TABLE_I.get(s["method"])
+        if paper is not None:
+            stats = [(*paper[m], None) if paper[m] else (None, None, None) for m in METRICS]
+            rows.append({"method": s["method"], "source": "paper", "successes": paper["successes"],
+                         "n": paper["n"], "ci": wilson_interval(paper["successes"], paper["n"]), "stats": stats})  # fmt: skip
+    return rows
 
 
 def _rows_for_display(summaries: Sequence[dict[str, Any]]) -> list[list[str]]:
-    lines = []
-    for s in summaries:
-        lo, hi = s["success_rate_ci95"]
-        lines.append(
-            [f"{s['method']} (this run)", f"{s['successes']}/{s['n']} [{lo:.3f}, {hi:.3f}]"]
-            + [format_mean_std(s[f"{m}_mean"], s[f"{m}_std"]) for m in METRICS]
-        )
-        paper = PAPER_TABLE_I.get(s["method"])
-        if paper is not None:
-            lo, hi = wilson_interval(paper["successes"], paper["n"])
-            lines.append(
-                [f"{s['method']} (paper)", f"{paper['successes']}/{paper['n']} [{lo:.3f}, {hi:.3f}]"]
-                + [format_mean_std(*paper[m]) if paper[m] else "-" for m in METRICS]
-            )
-    return lines
+    return [
+        [f"{r['method']} ({r['source']})", f"{r['successes']}/{r['n']} [{r['ci'][0]:.3f}, {r['ci'][1]:.3f}]"]
+        + [format_mean_std(mean, std, n=count) for mean, std, count in r["stats"]]
+        for r in display_rows(summaries)
+    ]
 
 
 HEADER = ["method", "rho [95% CI]", "T_s [s]", "l_s [cm]", "T_c [s]", "epsilon [deg]"]
@@ -195,7 +222,7 @@ def write_study_table(directory: Path, allow_missing: bool = False) -> tuple[dic
             writer.writerow([level["label"], table["unit"], *[""] * (5 + len(stats)), level["missing"]])
         for s in level["methods"]:
             lo, hi = s["success_rate_ci95"]
-            cells = [format_mean_std(s[f"{m}_mean"], s[f"{m}_std"]) for m in METRICS]
+            cells = [format_mean_std(mean, std, n=count) for mean, std, count in metric_stats(s)]
             lines.append(f"| {level['label']} | {s['method']} | {s['n']} | {s['successes']}/{s['n']} "
                          f"[{lo:.3f}, {hi:.3f}] | " + " | ".join(cells) + " |")  # fmt: skip
             writer.writerow([level["label"], table["unit"], s["method"], s["n"], s["successes"], lo, hi,

@@ -21,6 +21,7 @@ from typing import Any
 
 from peg_search.errors import InvalidParameterError, PegSearchError
 from peg_search.experiment.backends import Backend
+from peg_search.experiment.describe import conditions_line
 from peg_search.experiment.report import method_summary
 from peg_search.experiment.storage import DATABASE, ResultsStore, StoreError, TrialRow, replacing
 from peg_search.experiment.sweep import SweepConfig, run_sweep
@@ -249,40 +250,45 @@ class MissingLevelsError(PegSearchError):
     """
 
 
-def _level_rows(folder: Path) -> tuple[list[dict[str, Any]], str | None]:
-    """A level's stored trials, and why there are none (None when there are)."""
+def _level_rows(folder: Path) -> tuple[list[dict[str, Any]], str | None, dict[str, Any]]:
+    """A level's stored trials, why there are none (None when there are), and its sweep's parameters."""
     if not (folder / DATABASE).is_file():
-        return [], f"no {DATABASE}"
+        return [], f"no {DATABASE}", {}
     try:
         store = ResultsStore(folder, create=False)
         try:
-            rows = store.rows()
+            rows, params = store.rows(), store.params()
         finally:
             store.close()
     except StoreError:
-        return [], f"{DATABASE} unreadable"
-    return rows, None if rows else "no finished trial yet"
+        return [], f"{DATABASE} unreadable", {}
+    return rows, None if rows else "no finished trial yet", params
 
 
 def study_table(directory: Path) -> dict[str, Any]:
     """Per method and level: n, successes, the 95 % Wilson interval, T_s, l_s, T_c and epsilon.
 
     Returns:
-        ``{"axis", "unit", "levels": [{"label", "value", "number", "missing", "methods": [summary,
-        ...]}, ...]}`` (``value`` in SI, ``number`` the label as a number in the axis flag's unit), a
-        summary as in Table I (:func:`peg_search.experiment.report.method_summary`). Every level of
-        :data:`STUDY_FILE` is there: ``missing`` says why a level has no results (its store missing,
-        unreadable or empty; its ``methods`` then empty), None for one that has them.
+        ``{"axis", "unit", "conditions", "levels": [{"label", "value", "number", "missing", "methods":
+        [summary, ...]}, ...]}`` (``value`` in SI, ``number`` the label as a number in the axis
+        flag's unit), a summary as in Table I (:func:`peg_search.experiment.report.method_summary`).
+        ``conditions`` is what every stored level shares, in one line
+        (:func:`~peg_search.experiment.describe.conditions_line`, less the axis); empty while no
+        level has a store. Every level of :data:`STUDY_FILE` is there:
+        ``missing`` says why a level has no results (its store missing, unreadable or empty; its
+        ``methods`` then empty), None for one that has them.
 
     Raises:
         StoreError: ``directory`` holds no study, or its :data:`STUDY_FILE` is damaged.
     """
     study = read_study(directory)
-    levels = []
+    levels, stored = [], []
     for label, value in zip(study["labels"], study["levels"], strict=True):
-        rows, missing = _level_rows(directory / f"{study['axis']}={label}")
+        rows, missing, params = _level_rows(directory / f"{study['axis']}={label}")
+        stored += [params] if params else []
         methods = list(dict.fromkeys(r["method"] for r in rows))
         summaries = [method_summary([r for r in rows if r["method"] == m]) for m in methods]
         levels.append({"label": label, "value": value, "number": _level_number(label), "missing": missing,
                        "methods": summaries})  # fmt: skip
-    return {"axis": study["axis"], "unit": study["unit"], "levels": levels}
+    conditions = conditions_line(stored, vary=[tuple(study["path"])] if "path" in study else [])
+    return {"axis": study["axis"], "unit": study["unit"], "conditions": conditions, "levels": levels}

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
+from pathlib import Path
 from typing import Any
 
 from rich.console import Console
+from rich.markup import escape
 from rich.progress import (
     BarColumn,
     MofNCompleteColumn,
@@ -18,9 +21,10 @@ from rich.progress import (
 )
 from rich.table import Table
 
-from peg_search.experiment.report import METRICS, format_mean_std
-from peg_search.experiment.storage import TrialRow
-from peg_search.experiment.trial import TrialResult
+from peg_search.experiment.describe import conditions_line
+from peg_search.experiment.report import METRICS, display_rows, metric_stats
+from peg_search.experiment.storage import META_FILE, TrialRow
+from peg_search.experiment.trial import TrialConfig, TrialResult
 from peg_search.strategies import StrategyEntry
 
 __all__ = [
@@ -34,38 +38,70 @@ __all__ = [
 ]
 
 
-def _fmt(value: float | None, digits: int = 2, unit: str = "") -> str:
-    return "-" if value is None else f"{value:.{digits}f}{unit}"
+def _fmt(value: float | None, digits: int = 2) -> str:
+    return "-" if value is None else f"{value:.{digits}f}"
 
 
-def print_trial(console: Console, result: TrialResult, saved_to: str | None = None) -> None:
-    """A summary of one trial: outcome, state timeline, metrics, displacements."""
+def _conditions(console: Console, line: str) -> None:
+    """The conditions line under a table or summary (wrapped at the console's width)."""
+    if line:
+        console.print(f"conditions: {escape(line)}", style="dim")
+
+
+def _trial_parameters(config: TrialConfig | None, saved_to: str | None) -> dict[str, Any]:
+    """The trial's parameters: ``config``'s, else those of the ``trial.json`` saved in ``saved_to``."""
+    if config is not None:
+        return config.to_dict()
+    if saved_to is None:
+        return {}
+    try:
+        return dict(json.loads((Path(saved_to) / META_FILE).read_text())["config"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return {}
+
+
+def print_trial(
+    console: Console, result: TrialResult, saved_to: str | None = None, config: TrialConfig | None = None
+) -> None:
+    """A summary of one trial: outcome, its conditions, state timeline, metrics, displacements.
+
+    Args:
+        console: Where it is printed.
+        result: The trial.
+        saved_to: The folder it was saved in, if it was.
+        config: Its parameters; None: those saved in ``saved_to``.
+    """
     m = result.metrics
     colour = "green" if m.success else "red"
     console.print(
         f"[bold]{result.method}[/] trial at dr = {result.dr_mm:.2f} mm, theta = {result.theta_deg:.1f} deg: "
-        f"[bold {colour}]{result.outcome}[/] ({result.reason})"
+        f"[bold {colour}]{result.outcome}[/] ({escape(result.reason)})"
     )
+    params = _trial_parameters(config, saved_to)
+    _conditions(console, conditions_line(params) if params else "")
     timeline = Table(title="FSM state timeline", show_edge=False)
-    timeline.add_column("enter [s]", justify="right")
+    timeline.add_column(escape("enter [s]"), justify="right")
     timeline.add_column("state")
     for t, state in result.log.timeline:
         timeline.add_row(f"{t:.2f}", state)
     console.print(timeline)
     metrics = Table(title="Metrics (paper Sec. VI-C)", show_edge=False)
-    metrics.add_column("metric")
+    metrics.add_column(escape("metric [unit]"))
     metrics.add_column("value", justify="right")
-    metrics.add_row("search time T_s", _fmt(m.search_time_s, unit=" s"))
-    metrics.add_row("search length l_s", _fmt(m.search_length_cm, unit=" cm"))
-    metrics.add_row("cycle time T_c", _fmt(m.cycle_time_s, unit=" s"))
-    metrics.add_row("direction error epsilon", _fmt(m.direction_error_deg, unit=" deg"))
     e, e_hat = result.e_true_mm, result.e_estimate_mm
-    metrics.add_row("true e", f"({e[0]:.2f}, {e[1]:.2f}) mm")
-    metrics.add_row("estimated e", "-" if e_hat is None else f"({e_hat[0]:.2f}, {e_hat[1]:.2f}) mm")
-    metrics.add_row("simulated / wall", f"{result.sim_time_s:.2f} s / {result.wall_time_s:.2f} s")
+    for name, value in (
+        ("search time T_s [s]", _fmt(m.search_time_s)),
+        ("search length l_s [cm]", _fmt(m.search_length_cm)),
+        ("cycle time T_c [s]", _fmt(m.cycle_time_s)),
+        ("direction error epsilon [deg]", _fmt(m.direction_error_deg)),
+        ("true e [mm]", f"({e[0]:.2f}, {e[1]:.2f})"),
+        ("estimated e [mm]", "-" if e_hat is None else f"({e_hat[0]:.2f}, {e_hat[1]:.2f})"),
+        ("simulated / wall time [s]", f"{result.sim_time_s:.2f} / {result.wall_time_s:.2f}"),
+    ):
+        metrics.add_row(escape(name), value)
     console.print(metrics)
     if saved_to:
-        console.print(f"log and metadata saved to [bold]{saved_to}[/]")
+        console.print(f"log and metadata saved to [bold]{escape(saved_to)}[/]")
 
 
 def print_benchmark(console: Console, figures: dict[str, float]) -> None:
@@ -138,15 +174,20 @@ def frame_progress(console: Console, label: str = "video") -> Iterator[Callable[
         yield frame
 
 
-def print_table_i(console: Console, summaries: Sequence[dict[str, Any]], markdown_text: str) -> None:
-    """Table I as a terminal table (from its Markdown rows)."""
-    lines = [line.strip("|").split("|") for line in markdown_text.strip().splitlines()]
-    table = Table(title="Table I: this run beside the paper", show_edge=False)
-    for name in lines[0]:
-        table.add_column(name.strip())
-    for cells in lines[2:]:
-        table.add_row(*(c.strip() for c in cells))
+def print_table_i(console: Console, summaries: Sequence[dict[str, Any]], conditions: str = "") -> None:
+    """Table I beside the paper's, each metric's mean over its std, and the sweep's conditions.
+
+    Args:
+        console: Where it is printed.
+        summaries: :func:`~peg_search.experiment.report.table_i`'s.
+        conditions: :func:`~peg_search.experiment.describe.conditions_line` of the sweep.
+    """
+    table = _narrow_table("Table I beside the paper (T_s, l_s, T_c over the successes)", "method\nsource")
+    for r in display_rows(summaries):
+        table.add_row(f"{r['method']}\n{r['source']}", _rho_cell(r["successes"], r["n"], r["ci"]),
+                      *(_stat_cell(*stats) for stats in r["stats"]))  # fmt: skip
     console.print(table)
+    _conditions(console, conditions)
     for s in summaries:
         outcomes = ", ".join(f"{k} {v}" for k, v in sorted(s["outcomes"].items()))
         console.print(f"{s['method']}: {outcomes}")
@@ -154,30 +195,56 @@ def print_table_i(console: Console, summaries: Sequence[dict[str, Any]], markdow
 
 def print_strategies(console: Console, registry: Mapping[str, StrategyEntry]) -> None:
     """The registered strategies: name, phases, config type, options, summary."""
-    table = Table(title="Registered search strategies")
-    for column in ("method", "phases", "config", "options", "summary"):
-        table.add_column(column)
+    table = Table(title="Registered search strategies", show_lines=True)
+    for column in ("method\nconfig", "phases", "options"):  # whole names, one a line
+        table.add_column(column, no_wrap=True)
+    table.add_column("summary", ratio=1)
     for name, entry in registry.items():
-        table.add_row(
-            name, ", ".join(entry.phases), entry.config_type.__name__, " ".join(o.flag for o in entry.options),
-            entry.summary,
-        )  # fmt: skip
+        table.add_row(f"{name}\n{entry.config_type.__name__}", "\n".join(entry.phases),
+                      "\n".join(o.flag for o in entry.options), entry.summary)  # fmt: skip
     console.print(table)
 
 
 def print_study(console: Console, table: Mapping[str, Any]) -> None:
-    """A study's table: per level and method, the success rate with its interval and the metrics."""
+    """A study's table: per level and method, the success rate with its interval and the metrics.
+
+    A level without results is listed below the table with the reason.
+    """
     unit = f" [{table['unit']}]" if table["unit"] else ""
-    out = Table(title=f"Study of {table['axis']}{unit}", show_edge=False)
-    for name in ("level", "method", "rho [95% CI]", "T_s [s]", "l_s [cm]", "T_c [s]", "epsilon [deg]"):
-        out.add_column(name)
+    out = _narrow_table(f"Study of {table['axis']}{unit}", f"{table['axis']}\nmethod")
     for level in table["levels"]:
         if level.get("missing"):
-            out.add_row(level["label"], "missing", level["missing"], *("-" for _ in METRICS))
+            out.add_row(f"{level['label']}\nmissing", *("-" for _ in range(1 + len(METRICS))))
         for s in level["methods"]:
-            lo, hi = s["success_rate_ci95"]
-            out.add_row(
-                level["label"], s["method"], f"{s['successes']}/{s['n']} [{lo:.2f}, {hi:.2f}]",
-                *(format_mean_std(s[f"{m}_mean"], s[f"{m}_std"]) for m in METRICS),
-            )  # fmt: skip
+            out.add_row(f"{level['label']}\n{s['method']}", _rho_cell(s["successes"], s["n"], s["success_rate_ci95"]),
+                        *(_stat_cell(*stats) for stats in metric_stats(s)))  # fmt: skip
     console.print(out)
+    for level in table["levels"]:
+        if level.get("missing"):
+            console.print(f"{table['axis']}={escape(level['label'])}: missing ({escape(level['missing'])})")
+    _conditions(console, table.get("conditions", ""))
+
+
+#: The headers of Table I's and a study's metric columns, two lines each (units below the name).
+_METRIC_HEADERS = ("T_s\n[s]", "l_s\n[cm]", "T_c\n[s]", "epsilon\n[deg]")
+
+
+def _stat_cell(mean: float | None, std: float | None, n: int | None) -> str:
+    """A mean over its ``+- std`` (or ``n=1``, a single value's), or ``-``: two lines, narrow."""
+    if mean is None or std is None:
+        return "-"
+    return f"{mean:.2f}\n{'n=1' if n == 1 else f'+- {std:.2f}'}"
+
+
+def _rho_cell(successes: int, n: int, ci: Sequence[float]) -> str:
+    return f"{successes}/{n}\n[{ci[0]:.2f}, {ci[1]:.2f}]"
+
+
+def _narrow_table(title: str, first: str) -> Table:
+    """A table whose columns are ``first`` (two lines a row) then rho and the metrics, fitting 80 columns."""
+    table = Table(title=escape(title), caption="each cell: the mean over its +- std (n=1: one value)",
+                  show_edge=False, pad_edge=False, show_lines=True)  # fmt: skip
+    table.add_column(escape(first), no_wrap=True)
+    for name in ("rho\n[95% CI]", *_METRIC_HEADERS):  # units in brackets, not markup
+        table.add_column(escape(name), no_wrap=True, justify="right")
+    return table

@@ -1,7 +1,9 @@
 """Figures from saved results only: a trial folder (trial.json + log.npz) or a sweep folder.
 
 Nothing here runs a simulation. Figures go to ``DIR/figures/`` as PNG and PDF, with titles, axis
-labels with units, and legends.
+labels with units, legends, and under each its conditions: the robot, the peg, the preset and every
+parameter away from it (:func:`~peg_search.experiment.describe.conditions_line` of the stored
+parameters).
 
 - trial: the paper's Fig. 8, a top view of {P}'s path with the start, the hole and the estimated
   direction, and a timeline of the FSM state, {P}'s height, the tilt angle and |tau_ext|; when the
@@ -23,6 +25,7 @@ import matplotlib.ticker
 matplotlib.use("Agg")
 import itertools
 import math
+import textwrap
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -31,6 +34,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Polygon
 
 from peg_search.errors import PegSearchError
+from peg_search.experiment.describe import conditions_line
 from peg_search.experiment.storage import DATABASE, FIGURES, ResultsStore, SavedTrial, load_trial, replacing
 from peg_search.strategies import STRATEGIES
 
@@ -46,6 +50,7 @@ __all__ = [
     "figure_top_view",
     "figure_trials_compared",
     "load_trial",
+    "method_offsets",
     "plot_folder",
     "plot_study",
     "plot_sweep",
@@ -85,6 +90,19 @@ def _save(fig: Figure, directory: Path, name: str) -> list[Path]:
     finally:
         plt.close(fig)
     return paths
+
+
+#: Characters of the conditions line under a figure per inch of the figure's width, before it wraps.
+CONDITIONS_PER_INCH = 13
+
+
+def _footer(fig: Figure, conditions: str) -> Figure:
+    """``fig`` with its conditions line under it, wrapped to the figure's width, small and grey; returns it."""
+    if conditions:
+        width = max(40, int(fig.get_figwidth() * CONDITIONS_PER_INCH))
+        fig.text(0.5, 0.0, textwrap.fill(f"conditions: {conditions}", width), ha="center", va="top", fontsize=8,
+                 color="0.3")  # fmt: skip
+    return fig
 
 
 def _top_view(ax: plt.Axes, trial: SavedTrial, limit: float | None = None) -> None:
@@ -137,7 +155,7 @@ def figure_top_view(trial: SavedTrial) -> Figure:
     """The paper's Fig. 8: a top view of {P}'s path with the start, the hole and the estimate."""
     fig, ax = plt.subplots(figsize=(6, 6))
     _top_view(ax, trial)
-    return fig
+    return _footer(fig, conditions_line(trial.config))
 
 
 def figure_timeline(trial: SavedTrial) -> Figure:
@@ -168,7 +186,7 @@ def figure_timeline(trial: SavedTrial) -> Figure:
         ax.grid(alpha=0.3)
         ax.legend(loc="upper right", fontsize=7)
     fig.suptitle(f"{trial.label}: {trial.result['outcome']} ({trial.result['reason']})", y=1.02)
-    return fig
+    return _footer(fig, conditions_line(trial.config))
 
 
 #: The lowest level of b / max b the belief figure tells apart (its colour scale's low end) [-].
@@ -261,7 +279,7 @@ def figure_belief(trial: SavedTrial, panels: int = 12) -> Figure:
         "centre's path;\nred rings: pushes on the rim; green: the true hole (truth, never seen by the robot)",
         fontsize=9,
     )
-    return fig
+    return _footer(fig, conditions_line(trial.config))
 
 
 def plot_trial(trial: SavedTrial, directory: Path, belief_panels: int = 12) -> list[Path]:
@@ -287,7 +305,10 @@ def figure_trials_compared(trials: Sequence[SavedTrial]) -> Figure:
     for ax, trial in zip(axes[0], trials, strict=True):
         _top_view(ax, trial, limit)
     fig.suptitle("Paths of {P} on the same scale")
-    return fig
+    lines = list(dict.fromkeys(conditions_line(trial.config) for trial in trials))
+    if len(lines) == 1:
+        return _footer(fig, lines[0])
+    return _footer(fig, "; ".join(f"{t.label}: {conditions_line(t.config)}" for t in trials))
 
 
 def plot_trials(trials: Sequence[SavedTrial], directory: Path) -> list[Path]:
@@ -295,8 +316,8 @@ def plot_trials(trials: Sequence[SavedTrial], directory: Path) -> list[Path]:
     return _save(figure_trials_compared(trials), directory, "trials_compared")
 
 
-def figure_sweep_polar(rows: Sequence[dict[str, Any]]) -> Figure:
-    """Polar maps over (dr, theta) of the outcome and of T_s, one column per method."""
+def figure_sweep_polar(rows: Sequence[dict[str, Any]], conditions: str = "") -> Figure:
+    """Polar maps over (dr, theta) of the outcome and of T_s, one column per method, its conditions below."""
     methods = list(dict.fromkeys(r["method"] for r in rows))
     fig, axes = plt.subplots(2, len(methods), subplot_kw={"projection": "polar"}, figsize=(5 * len(methods), 9),
                              squeeze=False)  # fmt: skip
@@ -322,11 +343,11 @@ def figure_sweep_polar(rows: Sequence[dict[str, Any]]) -> Figure:
         ax.set_title(f"{method}: T_s over (dr [mm], theta)")
         if (~ok).any():
             ax.legend(loc="lower left", fontsize=7, bbox_to_anchor=(-0.15, -0.15))
-    return fig
+    return _footer(fig, conditions)
 
 
-def figure_sweep_distributions(rows: Sequence[dict[str, Any]]) -> Figure:
-    """Box plots of T_s, l_s (successes) and epsilon (every estimate) per method."""
+def figure_sweep_distributions(rows: Sequence[dict[str, Any]], conditions: str = "") -> Figure:
+    """Box plots of T_s, l_s (successes) and epsilon (every estimate) per method, the conditions below."""
     methods = list(dict.fromkeys(r["method"] for r in rows))
     metrics = [("search_time_s", "search time T_s [s]"), ("search_length_cm", "search length l_s [cm]"),
                ("direction_error_deg", "direction error epsilon [deg]")]  # fmt: skip
@@ -345,11 +366,11 @@ def figure_sweep_distributions(rows: Sequence[dict[str, Any]]) -> Figure:
         ax.set_title(label.split(" [")[0])
         ax.grid(alpha=0.3, axis="y")
     fig.suptitle("Distributions over the successful trials (epsilon: every estimate)")
-    return fig
+    return _footer(fig, conditions)
 
 
-def figure_table_i(summaries: Sequence[dict[str, Any]]) -> Figure:
-    """Table I (this run beside the paper) as a figure."""
+def figure_table_i(summaries: Sequence[dict[str, Any]], conditions: str = "") -> Figure:
+    """Table I (this run beside the paper) as a figure, the conditions below."""
     from peg_search.experiment.report import markdown
 
     lines = [line.strip("|").split("|") for line in markdown(summaries).strip().splitlines()]
@@ -361,7 +382,7 @@ def figure_table_i(summaries: Sequence[dict[str, Any]]) -> Figure:
     table.set_fontsize(9)
     table.scale(1.0, 1.4)
     ax.set_title("Table I: this run beside the paper (mean +- std over successes)")
-    return fig
+    return _footer(fig, conditions)
 
 
 def plot_sweep(directory: Path, out: Path) -> list[Path]:
@@ -372,32 +393,49 @@ def plot_sweep(directory: Path, out: Path) -> list[Path]:
     rows = store.rows()
     if not rows:
         raise PlotError(f"{directory} holds no finished trials yet")
+    conditions = conditions_line(store.params())
     return (
-        _save(figure_sweep_polar(rows), out, "sweep_polar")
-        + _save(figure_sweep_distributions(rows), out, "sweep_distributions")
-        + _save(figure_table_i(table_i(store)), out, "table1")
+        _save(figure_sweep_polar(rows, conditions), out, "sweep_polar")
+        + _save(figure_sweep_distributions(rows, conditions), out, "sweep_distributions")
+        + _save(figure_table_i(table_i(store), conditions), out, "table1")
     )
+
+
+def method_offsets(xs: Sequence[float], methods: int) -> np.ndarray:
+    """Where each of ``methods`` lines sits beside a level's x, so that their error bars do not overlap.
+
+    Symmetric about the level, at most 30 % of the smallest gap between levels in all (each step
+    at most 8 % of it); with one level, of its own magnitude (or 1).
+    """
+    values = np.unique(np.asarray(xs, dtype=float))
+    gaps = np.diff(values)
+    base = float(gaps.min()) if len(gaps) else (abs(float(values[0])) if len(values) and values[0] else 1.0)
+    step = base * min(0.08, 0.3 / max(methods - 1, 1))
+    return (np.arange(methods) - 0.5 * (methods - 1)) * step
 
 
 def figure_study(table: dict[str, Any]) -> Figure:
     """A study: success rate with its 95 % Wilson interval, and T_s, against the level; a line per method.
 
-    Levels that are numbers sit at their values; named levels (presets) at even steps, labelled.
+    Levels that are numbers sit at their values, named levels (presets) at even steps, each
+    labelled; each method is shifted a little beside the level (:func:`method_offsets`) so that
+    the error bars stay apart. The conditions every level shares are under the figure.
     """
     levels = table["levels"]
     numeric = all(level["number"] is not None for level in levels)
     xs = [level["number"] if numeric else i for i, level in enumerate(levels)]
     fig, (ax_rate, ax_time) = plt.subplots(1, 2, figsize=(11, 4.2), sharex=True)
     methods = list(dict.fromkeys(s["method"] for level in levels for s in level["methods"]))
+    offsets = method_offsets(xs, len(methods))
     unit = f" [{table['unit']}]" if table["unit"] else ""
-    for method in methods:
+    for method, offset in zip(methods, offsets, strict=True):
         points = [
             (x, s)
             for x, level in zip(xs, levels, strict=True)
             for s in level["methods"]
             if s["method"] == method
         ]
-        x = np.array([p[0] for p in points], dtype=float)
+        x = np.array([p[0] for p in points], dtype=float) + offset
         rate = np.array([p[1]["success_rate"] for p in points])
         ci = np.array([p[1]["success_rate_ci95"] for p in points])
         line = ax_rate.errorbar(x, 100 * rate, yerr=100 * np.abs(ci.T - rate), marker="o", capsize=3,
@@ -410,9 +448,10 @@ def figure_study(table: dict[str, Any]) -> Figure:
         )
         ax_time.errorbar(x, ts, yerr=sd, marker="o", capsize=3, color=line[0].get_color(), label=method)
     for ax in (ax_rate, ax_time):
-        ax.set_xlabel(f"{table['axis']}{unit}")
-        if not numeric:
-            ax.set_xticks(xs, [level["label"] for level in levels])
+        ax.set_xlabel(
+            f"{table['axis']}{unit}" + (" (methods side by side at each level)" if len(methods) > 1 else "")
+        )
+        ax.set_xticks(xs, [level["label"] for level in levels])
         ax.grid(alpha=0.3)
         ax.legend()
     ax_rate.set_ylabel("success rate [%] (95 % Wilson interval)")
@@ -426,7 +465,7 @@ def figure_study(table: dict[str, Any]) -> Figure:
     absent = f" (no results at {', '.join(missing)})" if missing else ""
     fig.suptitle(f"How each method degrades with {table['axis']}{absent}")
     fig.tight_layout()
-    return fig
+    return _footer(fig, table.get("conditions", ""))
 
 
 def plot_study(directory: Path, out: Path) -> list[Path]:
