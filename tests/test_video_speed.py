@@ -1,7 +1,7 @@
 """Pictures at a usable speed: settings made for pictures, a progress bar, a benchmark, early saves.
 
 Every render here is tiny (64 x 128 px); nothing is timed: the benchmark's figures are printed, not
-asserted (docs/pictures.md holds them, with the machine).
+asserted (docs/guide/pictures.md holds them, with the machine).
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Search strategies behind one interface (:class:`SearchStrategy`) and a registry of entries.
 
 The built-ins register here; plugins register through the entry-point group
-``peg_search.strategies`` (:mod:`peg_search.strategies.registry`, ``docs/strategies.md``).
+``peg_search.strategies`` (:mod:`peg_search.strategies.registry`, ``docs/guide/strategies.md``).
 """
 
 from __future__ import annotations

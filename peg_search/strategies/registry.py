@@ -4,7 +4,7 @@ An entry carries everything the rest of the package needs to know about a strate
 (``factory``, ``config_type``), the CLI options that set its config's fields (with their units), its
 FSM phases and their colours in plots. The FSM treats any phase as search; metrics, plots and the
 CLI ask the registry. A third-party package registers a strategy through the entry-point group
-``peg_search.strategies``, whose object is a :class:`StrategyEntry` (``docs/strategies.md``).
+``peg_search.strategies``, whose object is a :class:`StrategyEntry` (``docs/guide/strategies.md``).
 """
 
 from __future__ import annotations

@@ -104,7 +104,7 @@ class VideoOptions:
         exaggeration: Factor on the tilt of the peg axis drawn in the close-up [-].
         shadow_size: Side of the shadow map [px] (MuJoCo's ``quality/shadowsize``); 0, the
             default, draws no shadows: on a software renderer the shadow passes cost most of a
-            frame (``docs/pictures.md``).
+            frame (``docs/guide/pictures.md``).
         samples: Multisampling of the offscreen buffer [-] (``quality/offsamples``); 0, the
             default, draws none: 4 smooths the edges of the lines at about twice the OpenGL time.
         closeup_distance: Distance of the close-up camera from what it looks at [m].

@@ -4,7 +4,7 @@ The driver (this process) keeps the results store: workers return each trial's r
 shared filesystem is assumed, its log files too; the driver writes them, so resume, report and plot
 work as for a local sweep. The package and the models travel to the workers as the job's
 ``working_dir`` (the checkout this package runs from); the workers need the package's dependencies
-installed (``docs/cluster.md``). A task whose worker or node dies is retried by Ray
+installed (``docs/guide/cluster.md``). A task whose worker or node dies is retried by Ray
 (``max_retries``); one that still fails is stored as failed with Ray's reason, never dropped.
 """
 
