@@ -395,12 +395,18 @@ def find(by_level: dict[str, Cell], level: str) -> Cell | None:
     return next((c for known, c in by_level.items() if same_level(known, level)), None)
 
 
-def markdown(axis: Axis) -> str:
-    """The axis's table: a row per level, a column pair per method, and the files."""
+def markdown(axis: Axis, prefix: str = "", level: int = 2) -> str:
+    """The axis's table: a row per level, a column pair per method, and the files.
+
+    Args:
+        axis: The axis.
+        prefix: Folder of the study files and figures as seen from the page written.
+        level: The heading's level.
+    """
     levels, cells = axis_table(axis)
     methods = list(cells)
     head = f"| {axis.label} | " + " | ".join(f"{m}: successes | {m}: T_s [s]" for m in methods)
-    lines = [f"## {axis.title}", "", head + " |", "|---" * (1 + 2 * len(methods)) + "|"]
+    lines = ["#" * level + f" {axis.title}", "", head + " |", "|---" * (1 + 2 * len(methods)) + "|"]
     used: dict[str, list[str]] = {}
     for level in levels:
         row = [level + (" (ideal)" if axis.ideal is not None and same_level(level, axis.ideal) else "")]
@@ -416,10 +422,12 @@ def markdown(axis: Axis) -> str:
             row.append("-" if c.search_time_s is None else f"{c.search_time_s:.2f}")
         lines.append("| " + " | ".join(row) + " |")
     lines.append("")
-    files = "; ".join(f"{m}: " + ", ".join(f"[{s}](./{s}.md)" for s in used.get(m, [])) for m in methods)
+    files = "; ".join(
+        f"{m}: " + ", ".join(f"[{s}]({prefix or './'}{s}.md)" for s in used.get(m, [])) for m in methods
+    )
     lines.append(f"Files: {files}." + (f" {axis.note}" if axis.note else ""))
     lines.append("")
-    lines.append(f"![{axis.title}](atlas-{axis.name}.png)")
+    lines.append(f"![{axis.title}]({prefix}atlas-{axis.name}.png)")
     lines.append("")
     return "\n".join(lines)
 
@@ -489,13 +497,27 @@ def atlas() -> str:
     return "\n".join(head) + "\n" + "\n".join(markdown(axis) for axis in AXES)
 
 
-def main() -> None:
-    """Write ``docs/robustness/atlas.md`` and the figures."""
-    text = atlas()
-    out = STUDIES / "atlas.md"
-    tmp = out.with_suffix(".md.tmp")
+#: The block of ``docs/robustness.md`` that holds the atlas's tables, between these two lines.
+BEGIN, END = "<!-- atlas: written by python docs/atlas.py -->", "<!-- atlas end -->"
+
+
+def write(path: Path, text: str) -> None:
+    """Write ``text`` under a temporary name, then rename it into place."""
+    tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(text, encoding="utf-8")
-    tmp.replace(out)
+    tmp.replace(path)
+
+
+def main() -> None:
+    """Write ``docs/robustness/atlas.md``, the figures and the tables of ``docs/robustness.md``."""
+    out = STUDIES / "atlas.md"
+    write(out, atlas())
+    page = HERE / "robustness.md"
+    text = page.read_text(encoding="utf-8")
+    if BEGIN in text and END in text:
+        tables = "\n".join(markdown(axis, prefix="robustness/", level=3) for axis in AXES)
+        head, rest = text.split(BEGIN, 1)
+        write(page, head + BEGIN + "\n\n" + tables + "\n" + END + rest.split(END, 1)[1])
     for axis in AXES:
         figure(axis, STUDIES / f"atlas-{axis.name}.png")
     print(f"wrote {out.relative_to(HERE.parent)} and {len(AXES)} figures")
