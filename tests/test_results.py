@@ -77,6 +77,12 @@ STORES = (
         {"methods": "spiral", "peg_shape_name": "square", "peg_size": "20"},
         (("spiral", 0, 17),),
     ),
+    # Rows that record their fingerprint (stored since it exists).
+    PinnedStore(
+        "shapes/square-belief",
+        {"methods": "belief", "peg_shape_name": "square", "peg_size": "20"},
+        (("belief", 5, 29),),
+    ),
 )
 
 
