@@ -320,7 +320,7 @@ def figure_sweep_polar(rows: Sequence[dict[str, Any]], conditions: str = "") -> 
     """Polar maps over (dr, theta) of the outcome and of T_s, one column per method, its conditions below."""
     methods = list(dict.fromkeys(r["method"] for r in rows))
     fig, axes = plt.subplots(2, len(methods), subplot_kw={"projection": "polar"}, figsize=(5 * len(methods), 9),
-                             squeeze=False)  # fmt: skip
+                             squeeze=False, gridspec_kw={"hspace": 0.4})  # fmt: skip
     for k, method in enumerate(methods):
         mine = [r for r in rows if r["method"] == method]
         theta = np.radians([r["theta_deg"] for r in mine])
