@@ -41,7 +41,7 @@ def test_training_saves_a_model_and_an_evaluation_gives_a_row(example, tmp_path)
     args = ["evaluate", "--out", str(out), "--n", "1", "--worlds", "ideal", "--methods", "learned",
             "--time-limit", "5", "--train-time-limit", "5"]  # fmt: skip
     assert example.main(args) == 0
-    (row,) = json.loads((out / "evaluation-learned-5s.json").read_text())
+    (row,) = json.loads((out / "evaluation-learned-ideal-5s.json").read_text())
     assert row["world"] == "ideal" and row["method"] == "learned" and row["n"] == 1
     assert 0 <= row["successes"] <= 1 and 0.0 <= row["wilson95"][0] <= row["wilson95"][1] <= 1.0
 

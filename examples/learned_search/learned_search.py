@@ -10,23 +10,28 @@ Three subcommands (``docs/learning.md``, "A learned baseline", gives the budget 
     python examples/learned_search/learned_search.py evaluate --out runs/learned --n 20
 
 The learning problem is made small, in this file and not in the package (:class:`Reduced`): the
-agent moves the press's setpoint on the plate and chooses how hard it presses, everything else
-held as the spiral's command holds it (the FSM's press gains, the peg pointing straight down, no
-moment, no give-up):
+agent moves the press's setpoint on the plate in polar coordinates about p_hat (a radius to head
+for within the annulus where the task's holes lie, a speed around p_hat) and chooses how hard it
+presses, everything else held as the spiral's command holds it (the FSM's press gains, the peg
+pointing straight down, no moment, no give-up):
 
 .. math::
 
-    v_d = v_{max} \\, (a_1, a_2), \\quad
-    o_{k+1} = \\Pi_{|o| \\le R}\\left(o_k + v_d \\, \\Delta t\\right), \\quad
-    x_d = \\hat p + o_{k+1}, \\quad
+    \\rho^* = \\rho_{lo} + \\tfrac{1 + a_1}{2} (\\rho_{hi} - \\rho_{lo}), \\quad
+    \\rho_{k+1} = \\rho_k + \\operatorname{clip}(\\rho^* - \\rho_k, \\pm v_{max} \\Delta t), \\quad
+    \\varphi_{k+1} = \\varphi_k + \\frac{v_{max} a_2 \\Delta t}{\\max(\\rho_{k+1}, \\rho_{lo})}
+
+    x_d = \\hat p + \\rho_{k+1} (\\cos\\varphi_{k+1}, \\sin\\varphi_{k+1}), \\quad
+    v_d = (x_{d,k+1} - x_{d,k}) / \\Delta t, \\quad
     f_z = -\\left(f_{min} + \\tfrac{1 + a_3}{2} (f_{max} - f_{min})\\right)
 
-with a in [-1, 1]^3, Δt = 20 ms (the FSM's tick), R the paper's largest displacement plus 1 mm
-(every hole of the task lies within it) and o_k the setpoint's offset from p_hat, which starts
-where the peg is when the search begins. The observation is one vector of what the robot sees,
-scaled to about [-1, 1]: {P}'s position relative to p_hat, the setpoint's offset, the peg axis's
-tilt, the external wrench at {P} from tau_ext, {P}'s horizontal speed, the search's time and the
-previous action (:data:`FEATURES`). Never the true hole.
+with a in [-1, 1]^3, Δt = 20 ms (the FSM's tick), [ρ_lo, ρ_hi] the paper's displacement range
+1 mm wider each side (what the robot is told of the task: every hole lies within it), and the
+setpoint starting where the peg is when the search begins. A constant action is a circle about
+p_hat; a spiral is a₁ growing with the search's time. The observation is one vector of what the
+robot sees, scaled to about [-1, 1]: {P}'s position relative to p_hat, the setpoint's offset and
+radius, the peg axis's tilt, the external wrench at {P} from tau_ext, {P}'s horizontal speed, the
+search's time and the previous action (:data:`FEATURES`). Never the true hole.
 
 The reward is the env's (``time_cost`` 1 per s, so -0.02 a tick; a truth-checked success pays
 ``success_bonus``, set to 10 here, :data:`SUCCESS_BONUS`; any other termination costs the rest of
@@ -44,6 +49,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import json
 import math
 import sys
@@ -58,7 +64,9 @@ from gymnasium import spaces
 
 import peg_search.gym
 from peg_search.experiment.report import wilson_interval
+from peg_search.experiment.storage import TrialRow
 from peg_search.experiment.sweep import paper_dr_range
+from peg_search.experiment.trial import run_trial
 from peg_search.gym import ACTION_FIELDS, ExpertPolicy, PegSearchEnv, evaluate
 
 #: Each action field's index in the env's action.
@@ -79,6 +87,7 @@ TICK = 0.02
 FEATURES = (
     ("peg_x - p_hat_x, peg_y - p_hat_y", "R"),
     ("setpoint offset o_x, o_y", "R"),
+    ("setpoint radius", "(rho - mid) / half width of the annulus"),
     ("peg_z - p_hat_z", "5 mm"),
     ("peg axis x, y (the rotation's third column)", "0.02"),
     ("force at {P} x, y, z", "20 N"),
@@ -107,13 +116,17 @@ class Reduced:
         time_scale: The search time's scale [s] in the observation.
     """
 
-    size = 19
+    size = 20
 
     def __init__(self, env: PegSearchEnv, time_scale: float = TRAIN_TIME_LIMIT) -> None:
         self.env = env
-        self.reach = paper_dr_range(env.scene)[1] + REACH_MARGIN
+        dr_min, dr_max = paper_dr_range(env.scene)
+        #: The annulus (rho_lo, rho_hi) the setpoint's radius heads for [m].
+        self.annulus = (dr_min - REACH_MARGIN, dr_max + REACH_MARGIN)
+        self.reach = self.annulus[1]
         self.time_scale = time_scale
         self.offset = np.zeros(2)
+        self.angle = 0.0
         self.previous = np.zeros(3)
         self.searching = False
 
@@ -129,8 +142,10 @@ class Reduced:
         """The scaled observation vector (:data:`FEATURES`), float32, in [-5, 5]."""
         offset = self.offset if self.searching else self._peg_offset(observation)
         rotation, wrench = observation["rotation_peg"], observation["wrench_peg"]
+        low, high = self.annulus
+        radius = (float(np.linalg.norm(offset)) - 0.5 * (low + high)) / (0.5 * (high - low))
         vector = np.concatenate((
-            self._peg_offset(observation) / self.reach, offset / self.reach,
+            self._peg_offset(observation) / self.reach, offset / self.reach, [radius],
             [(observation["position_peg"][2] - observation["p_hat"][2]) / 0.005],
             [rotation[2] / 0.02, rotation[5] / 0.02], wrench[:3] / 20.0, wrench[3:],
             observation["twist_peg"][:2] / MAX_SPEED, observation["search_time"] / self.time_scale,
@@ -157,19 +172,22 @@ class Reduced:
             return full
         if not self.searching:
             self.offset = self._peg_offset(observation)
+            self.angle = math.atan2(self.offset[1], self.offset[0])
             self.searching = True
         a = np.clip(np.asarray(reduced, dtype=np.float64), -1.0, 1.0)
-        velocity = MAX_SPEED * a[:2]
-        offset = self.offset + velocity * TICK
-        norm = float(np.linalg.norm(offset))
-        if norm > self.reach:
-            offset *= self.reach / norm
-            velocity = np.zeros(2)
+        low, high = self.annulus
+        target = low + 0.5 * (1.0 + a[0]) * (high - low)
+        radius = float(np.linalg.norm(self.offset))
+        step = MAX_SPEED * TICK
+        radius += float(np.clip(target - radius, -step, step))
+        self.angle = math.remainder(self.angle + step * a[1] / max(radius, low), 2.0 * math.pi)
+        offset = radius * np.array([math.cos(self.angle), math.sin(self.angle)])
+        velocity = (offset - self.offset) / TICK
         self.offset, self.previous = offset, a
         full[FIELD["offset_x"] : FIELD["offset_y"] + 1] = offset
         full[FIELD["velocity_x"] : FIELD["velocity_y"] + 1] = velocity
-        low, high = FORCE_RANGE
-        full[FIELD["force_z"]] = -(low + 0.5 * (1.0 + a[2]) * (high - low))
+        f_min, f_max = FORCE_RANGE
+        full[FIELD["force_z"]] = -(f_min + 0.5 * (1.0 + a[2]) * (f_max - f_min))
         return full
 
 
@@ -397,6 +415,24 @@ def summary(rows: Sequence[dict[str, Any]], within: float | None = None) -> dict
             "median_search_time_s": None if median is None else round(median, 2)}  # fmt: skip
 
 
+def native_rows(method: str, env: PegSearchEnv, cases: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Run a built-in strategy natively (``run_trial``) on the env's trial of each case: its rows.
+
+    The trial is the env's for the case (``env.trial_config`` after a reset with it: the same
+    scene, conditions, case and seed) with the strategy in the agent's place, as ``peg-search
+    sweep --grid random`` runs it; for a world whose expert commands the action cannot say
+    (:class:`~peg_search.gym.UnrepresentableCommandError`).
+    """
+    rows = []
+    for k, case in enumerate(cases):
+        env.reset(options=case)
+        config = dataclasses.replace(env.trial_config, method=method, strategy=None)
+        row = TrialRow.from_result(run_trial(config), i_r=k, i_theta=0, params_hash="native",
+                                   seed=int(case["seed"]))  # fmt: skip
+        rows.append(dataclasses.asdict(row))
+    return rows
+
+
 def evaluate_all(args: argparse.Namespace) -> list[dict[str, Any]]:
     """Run the learned policy and the experts on the held-out cases, each world into its own store."""
     methods = args.methods.split(",")
@@ -414,23 +450,28 @@ def evaluate_all(args: argparse.Namespace) -> list[dict[str, Any]]:
         cases = list(env.held_out_cases(args.seed, args.n))
         folder = Path(args.out) / f"eval-{world}-{args.time_limit:g}s"
         for method in methods:
-            policy: Callable[[dict[str, np.ndarray]], np.ndarray]
-            policy = (
-                LearnedPolicy(model, env, args.train_time_limit)
-                if method == LEARNED
-                else ExpertPolicy(method, env)
-            )
             started = time.monotonic()
-            store = evaluate(policy, env, cases, folder, label=method, logs=args.logs)
-            rows = store.rows([method])
-            store.close()
-            row = {"world": world, "method": method, "time_limit_s": args.time_limit, **summary(rows),
+            native = method != LEARNED and args.experts == "native"
+            if native:
+                rows = native_rows(method, env, cases)
+            else:
+                policy: Callable[[dict[str, np.ndarray]], np.ndarray]
+                if method == LEARNED:
+                    policy = LearnedPolicy(model, env, args.train_time_limit)
+                else:
+                    policy = ExpertPolicy(method, env)
+                store = evaluate(policy, env, cases, folder, label=method, logs=args.logs)
+                rows = store.rows([method])
+                store.close()
+            row = {"world": world, "method": method, "path": "native" if native else "env",
+                   "time_limit_s": args.time_limit, **summary(rows),
                    "wall_s": round(time.monotonic() - started, 1)}  # fmt: skip
             if args.within is not None:
                 row[f"within_{args.within:g}s"] = summary(rows, args.within)
             print(json.dumps(row), flush=True)
             table.append(row)
-    name = f"evaluation-{'-'.join(methods)}-{args.time_limit:g}s.json"
+    worlds = args.worlds.replace(",", "-")
+    name = f"evaluation-{'-'.join(methods)}-{worlds}-{args.time_limit:g}s.json"
     (Path(args.out) / name).write_text(json.dumps(table, indent=2) + "\n")
     return table
 
@@ -464,6 +505,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                    help="the training's time limit [s] (the search time's scale)")  # fmt: skip
     p.add_argument("--within", type=float, default=None,
                    help="also count the successes that ended within this [s] (the same trials)")  # fmt: skip
+    p.add_argument("--experts", choices=("env", "native"), default="env",
+                   help="the experts through the env (ExpertPolicy) or natively (run_trial)")  # fmt: skip
     p.add_argument("--logs", action="store_true", help="write each episode's trial folder too")
     p.set_defaults(run=evaluate_all)
     args = parser.parse_args(argv)
