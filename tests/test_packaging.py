@@ -17,10 +17,18 @@ WATCHED = ("DISPLAY", "WAYLAND_DISPLAY", "MUJOCO_GL", "PYOPENGL_PLATFORM", *NUME
 
 EVERY_MODULE = """
 import os, pkgutil, importlib
+try:  # Gymnasium sets PYGAME_HIDE_SUPPORT_PROMPT on its own import: what peg_search does is checked
+    import gymnasium
+except ModuleNotFoundError:
+    pass
 before = dict(os.environ)
 import peg_search, peg_search.cli, peg_search.experiment.trial
 for info in pkgutil.walk_packages(peg_search.__path__, "peg_search."):
-    importlib.import_module(info.name)
+    try:
+        importlib.import_module(info.name)
+    except ModuleNotFoundError as exc:  # a module of an optional extra that is not installed
+        if exc.name not in ("gymnasium", "ray", "stable_baselines3"):
+            raise
 changed = {k for k in set(before) | set(os.environ) if before.get(k) != os.environ.get(k)}
 assert not changed, changed
 print(len(list(pkgutil.walk_packages(peg_search.__path__, "peg_search."))))
