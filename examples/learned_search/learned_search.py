@@ -4,10 +4,12 @@ Three subcommands (``docs/learning.md``, "A learned baseline", gives the budget 
 
 .. code-block:: bash
 
-    pip install torch==2.13.0 && pip install -e ".[learn]"
+    pip install torch==2.13.0 && pip install -e ".[learn]"   # torch's CPU build first
     python examples/learned_search/learned_search.py train --out runs/learned --budget-s 1200
-    python examples/learned_search/learned_search.py curve --out runs/learned --png docs/figures/learned_curve.png
-    python examples/learned_search/learned_search.py evaluate --out runs/learned --n 20
+    python examples/learned_search/learned_search.py curve --out runs/learned --png docs/figures/learned_search_curve.png
+    python examples/learned_search/learned_search.py evaluate --out runs/learned --n 20 --methods learned --time-limit 30
+    python examples/learned_search/learned_search.py evaluate --out runs/learned --n 20 --methods tilt,belief,spiral \\
+        --experts native --time-limit 150 --within 30
 
 The learning problem is made small, in this file and not in the package (:class:`Reduced`): the
 agent moves the press's setpoint on the plate in polar coordinates about p_hat (a radius to head
