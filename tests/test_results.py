@@ -83,6 +83,12 @@ STORES = (
         {"methods": "belief", "peg_shape_name": "square", "peg_size": "20"},
         (("belief", 5, 29),),
     ),
+    # The held-out set (docs/results.md): a random grid's rows are keyed (method, draw, 0).
+    PinnedStore(
+        "held-out",
+        {"methods": "tilt,belief,spiral", "grid": "random", "grid_seed": 2026, "n": 300},
+        (("tilt", 17, 0), ("belief", 123, 0), ("spiral", 76, 0)),
+    ),
 )
 
 
