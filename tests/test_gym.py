@@ -360,6 +360,28 @@ def test_an_action_is_the_command_of_a_push_or_a_press():
             action_of(command, context, False, bounds)
 
 
+def test_a_flush_seat_held_on_a_tipped_face_is_an_action():
+    """Belief's flush seat holds the orientation its face settled in: the action's bounds hold any.
+
+    Under the realistic preset a face tipped at the hole's edge held pitch -0.224 rad, past the old
+    0.2 rad bound; roll and yaw at the ends of ``wrap_angle``'s range and pitch at ``rpy_of``'s.
+    """
+    context = _context()
+    bounds = action_bounds(NominalGeometry("round", 0.01, 0.0105, 0.001, 0.02), FsmConfig())
+    seat_gains = dataclasses.replace(PRESS_GAINS, stiffness_rotation=(1.0, 1.0, 1000.0),
+                                     damping_rotation_in_tool=(0.5, 0.5, 4.0))  # fmt: skip
+    for turn in ((0.0, -0.224023, 0.0), (0.03, 0.3, -0.05), (-3.1, 1.5, 3.1), (3.1, -1.5707, -3.1)):
+        seat = Command(context.position_start_in_world, PEG_DOWN_RPY + np.array(turn), seat_gains,
+                       wrench_ff_in_world=np.array([0.0, 0.0, -15.0, 0.0, 0.0, 0.0]))  # fmt: skip
+        action = action_of(seat, context, False, bounds)
+        assert np.allclose(action[[f.name for f in ACTION_FIELDS].index("pitch")], turn[1])
+        back = command_of(action, context)
+        assert np.allclose(np.cos(back.rpy_d - seat.rpy_d), 1.0) and back.gains == seat.gains
+    # belief's push at its config's ceiling (200 N) with a tare is a press the action holds too
+    push = dataclasses.replace(seat, wrench_ff_in_world=np.array([2.0, -1.0, -210.0, 0.1, -0.1, 0.0]))
+    assert action_of(push, context, False, bounds)[[f.name for f in ACTION_FIELDS].index("force_z")] == -210.0
+
+
 # --- records -------------------------------------------------------------------------------------
 
 

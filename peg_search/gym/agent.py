@@ -27,6 +27,7 @@ Nothing here reads the simulator: the strategy sees what every strategy sees
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 from typing import ClassVar, NamedTuple
 
@@ -39,6 +40,7 @@ from peg_search.control.knowledge import NominalGeometry
 from peg_search.control.sensing import Observation
 from peg_search.errors import PegSearchError
 from peg_search.strategies import STRATEGIES, SearchAction, SearchContext, SearchStrategy, StrategyEntry
+from peg_search.strategies.base import MAX_PATH_SPEED
 
 __all__ = [
     "ACTION_FIELDS",
@@ -98,15 +100,27 @@ _STIFFNESS, _DAMPING, _RPY, _GIVE_UP = 13, 14, slice(15, 18), 18
 
 #: Margin of the setpoint's reach beyond the peg's and the hole's circumscribed radii [m].
 REACH_MARGIN = 0.005
-#: Largest feed-forward speed of the setpoint [m/s] (belief's Move peaks at 0.04 m/s).
-MAX_SPEED = 0.1
-#: Largest lateral feed-forward force [N], largest downward one [N] (belief's boosted push: 100 N,
-#: and a tare of the model's error), largest upward one [N].
-MAX_LATERAL_FORCE, MAX_PUSH, MAX_LIFT = 30.0, 150.0, 30.0
-#: Largest feed-forward moment [N m].
+#: Largest feed-forward speed of the setpoint [m/s]: the fastest any strategy may drag the peg
+#: (``strategies.base.MAX_PATH_SPEED``, which spiral's and Lissajous's configs are checked against;
+#: belief's Move peaks at 0.04 m/s, tilt's at its ``move_speed``, 5 mm/s).
+MAX_SPEED = MAX_PATH_SPEED
+#: Largest downward feed-forward force [N]: belief's push at its config's ceiling (``force`` at
+#: most 200 N; its default boost ramps to 100 N, tilt's rim force is 15 N, a seat 15 N) with room
+#: for the tare of the model's error (belief's ``tare`` subtracts the free-air wrench).
+MAX_PUSH = 250.0
+#: Largest lateral and upward feed-forward force [N]: no strategy commands one but the tare (the
+#: free-air wrench of a wrong model taken off), well below this.
+MAX_LATERAL_FORCE = MAX_LIFT = 30.0
+#: Largest feed-forward moment [N m]: likewise only the tare's (its moment, and its force's about {a}).
 MAX_MOMENT = 5.0
-#: Largest turn of the orientation setpoint from pointing down, per angle [rad] (about 11.5 deg).
-MAX_TURN = 0.2
+#: Largest turn of the orientation setpoint from pointing down, per angle [rad]: every orientation.
+#: Tilt, spiral, Lissajous, the blind paths and the FSM hold the peg pointing down (``rpy_d`` of the
+#: context), but belief's flush seat then holds the orientation the face settled in
+#: (``rpy_of`` of the measured pose), which no constant bounds: a face tipped at a hole's edge
+#: under the realistic preset held pitch -0.224 rad. So roll and yaw span what ``wrap_angle``
+#: returns, [-pi, pi), and pitch what ``rpy_of`` returns, [-pi/2, pi/2].
+MAX_ROLL = MAX_YAW = math.pi
+MAX_PITCH = 0.5 * math.pi
 
 
 def _outer_radius(geometry: NominalGeometry, footprint_of: str) -> float:
@@ -124,7 +138,8 @@ def action_bounds(geometry: NominalGeometry, fsm: FsmConfig) -> tuple[np.ndarray
     :data:`REACH_MARGIN` from p_hat (every hole whose face the peg can touch at the start lies
     within their sum; the built-in strategies stay inside it, tilt's overshoot included); {a} lies
     within the peg's circumscribed radius; roll and pitch stiffness and damping reach the press
-    gains' (stiff, ``fsm.press_gains``) from zero.
+    gains' (stiff, ``fsm.press_gains``) from zero; the orientation's turn spans every orientation
+    (:data:`MAX_PITCH`: belief's flush seat holds the pose the face settled in).
 
     Args:
         geometry: The nominal geometry.
@@ -136,7 +151,7 @@ def action_bounds(geometry: NominalGeometry, fsm: FsmConfig) -> tuple[np.ndarray
     high = np.array([
         reach, reach, MAX_SPEED, MAX_SPEED, MAX_LATERAL_FORCE, MAX_LATERAL_FORCE, MAX_LIFT,
         MAX_MOMENT, MAX_MOMENT, MAX_MOMENT, rim, rim, rim, gains.stiffness_rotation[0],
-        gains.damping_rotation_in_tool[0], MAX_TURN, MAX_TURN, MAX_TURN, 1.0,
+        gains.damping_rotation_in_tool[0], MAX_ROLL, MAX_PITCH, MAX_YAW, 1.0,
     ])  # fmt: skip
     low = -high
     low[_INDEX["force_z"]] = -MAX_PUSH
