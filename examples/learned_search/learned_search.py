@@ -67,39 +67,18 @@ from gymnasium import spaces
 import peg_search.gym
 from peg_search.experiment.report import wilson_interval
 from peg_search.experiment.storage import TrialRow
-from peg_search.experiment.sweep import paper_dr_range
 from peg_search.experiment.trial import run_trial
 from peg_search.gym import ACTION_FIELDS, ExpertPolicy, PegSearchEnv, evaluate
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # the plugin's package, installed or not
+from learned_strategy import TRAIN_TIME_LIMIT, PolarSetpoint, annulus
+
 #: Each action field's index in the env's action.
 FIELD = {f.name: i for i, f in enumerate(ACTION_FIELDS)}
-#: Largest speed of the setpoint [m/s] (belief's Move peaks at 40 mm/s; the spiral's path reaches 16 mm/s).
-MAX_SPEED = 0.04
-#: The press force's range [N] (5 N: the FSM's press; 40 N below belief's 60 N push).
-FORCE_RANGE = (5.0, 40.0)
-#: The setpoint's reach beyond the paper's largest displacement [m].
-REACH_MARGIN = 0.001
 #: The success bonus of training episodes (the env's default is 1).
 SUCCESS_BONUS = 10.0
 #: The coverage bonus: its cell's side [m], and its reward per cell first visited [-].
 COVERAGE_CELL, COVERAGE_BONUS = 0.001, 0.01
-#: The FSM's tick [s].
-TICK = 0.02
-#: The observation's entries and the scale each is divided by, in order (then clipped to +-5).
-FEATURES = (
-    ("peg_x - p_hat_x, peg_y - p_hat_y", "R"),
-    ("setpoint offset o_x, o_y", "R"),
-    ("setpoint radius", "(rho - mid) / half width of the annulus"),
-    ("peg_z - p_hat_z", "5 mm"),
-    ("peg axis x, y (the rotation's third column)", "0.02"),
-    ("force at {P} x, y, z", "20 N"),
-    ("moment at {P} x, y, z", "1 N m"),
-    ("{P}'s speed x, y", "v_max"),
-    ("search time", "the training time limit"),
-    ("previous action a_1, a_2, a_3", "1"),
-)
-#: The training episodes' time limit [s] (the whole trial's, Approach included).
-TRAIN_TIME_LIMIT = 30.0
 #: The project's held-out grid seed (training draws its cases from grid seed 0).
 HELD_OUT_SEED = 2026
 #: The experts the learned policy meets.
@@ -107,30 +86,21 @@ EXPERTS = ("tilt", "belief", "spiral")
 LEARNED = "learned"
 
 
-class Reduced:
+class Reduced(PolarSetpoint):
     """The example's small problem over the env's: 3 normalised numbers in, one scaled vector out.
 
     One per episode stream (it keeps the setpoint's offset and the previous action); it notices a
-    new search by ``observation["searching"]`` turning 1.
+    new search by ``observation["searching"]`` turning 1. Its maps are :class:`PolarSetpoint`'s,
+    which the ``learned`` strategy (``learned_strategy``) calls with the same readings.
 
     Args:
         env: The environment (``env.unwrapped``).
         time_scale: The search time's scale [s] in the observation.
     """
 
-    size = 20
-
     def __init__(self, env: PegSearchEnv, time_scale: float = TRAIN_TIME_LIMIT) -> None:
+        super().__init__(annulus(env.scene.peg_half_width), time_scale)
         self.env = env
-        dr_min, dr_max = paper_dr_range(env.scene)
-        #: The annulus (rho_lo, rho_hi) the setpoint's radius heads for [m].
-        self.annulus = (dr_min - REACH_MARGIN, dr_max + REACH_MARGIN)
-        self.reach = self.annulus[1]
-        self.time_scale = time_scale
-        self.offset = np.zeros(2)
-        self.angle = 0.0
-        self.previous = np.zeros(3)
-        self.searching = False
 
     @staticmethod
     def is_searching(observation: dict[str, np.ndarray]) -> bool:
@@ -140,20 +110,11 @@ class Reduced:
     def _peg_offset(self, observation: dict[str, np.ndarray]) -> np.ndarray:
         return observation["position_peg"][:2] - observation["p_hat"][:2]
 
-    def features(self, observation: dict[str, np.ndarray]) -> np.ndarray:
+    def features(self, observation: dict[str, np.ndarray]) -> np.ndarray:  # type: ignore[override]
         """The scaled observation vector (:data:`FEATURES`), float32, in [-5, 5]."""
-        offset = self.offset if self.searching else self._peg_offset(observation)
-        rotation, wrench = observation["rotation_peg"], observation["wrench_peg"]
-        low, high = self.annulus
-        radius = (float(np.linalg.norm(offset)) - 0.5 * (low + high)) / (0.5 * (high - low))
-        vector = np.concatenate((
-            self._peg_offset(observation) / self.reach, offset / self.reach, [radius],
-            [(observation["position_peg"][2] - observation["p_hat"][2]) / 0.005],
-            [rotation[2] / 0.02, rotation[5] / 0.02], wrench[:3] / 20.0, wrench[3:],
-            observation["twist_peg"][:2] / MAX_SPEED, observation["search_time"] / self.time_scale,
-            self.previous,
-        ))  # fmt: skip
-        return np.clip(vector, -5.0, 5.0).astype(np.float32)
+        o = observation
+        return super().features(o["position_peg"], o["rotation_peg"], o["wrench_peg"], o["twist_peg"],
+                                float(o["search_time"][0]), o["p_hat"])  # fmt: skip
 
     def action(self, reduced: np.ndarray | None, observation: dict[str, np.ndarray]) -> np.ndarray:
         """The env's action for ``reduced`` (None: a hold at the press force where the peg is).
@@ -167,29 +128,14 @@ class Reduced:
         full[FIELD["tilt_stiffness"]] = gains.stiffness_rotation[0]
         full[FIELD["tilt_damping"]] = gains.damping_rotation_in_tool[0]
         if not self.is_searching(observation) or reduced is None:
-            self.searching = False
-            self.previous = np.zeros(3)
+            self.stop()
             full[FIELD["offset_x"] : FIELD["offset_y"] + 1] = self._peg_offset(observation)
             full[FIELD["force_z"]] = -knowledge.fsm.press_force
             return full
-        if not self.searching:
-            self.offset = self._peg_offset(observation)
-            self.angle = math.atan2(self.offset[1], self.offset[0])
-            self.searching = True
-        a = np.clip(np.asarray(reduced, dtype=np.float64), -1.0, 1.0)
-        low, high = self.annulus
-        target = low + 0.5 * (1.0 + a[0]) * (high - low)
-        radius = float(np.linalg.norm(self.offset))
-        step = MAX_SPEED * TICK
-        radius += float(np.clip(target - radius, -step, step))
-        self.angle = math.remainder(self.angle + step * a[1] / max(radius, low), 2.0 * math.pi)
-        offset = radius * np.array([math.cos(self.angle), math.sin(self.angle)])
-        velocity = (offset - self.offset) / TICK
-        self.offset, self.previous = offset, a
+        offset, velocity, force_z = self.advance(reduced, self._peg_offset(observation))
         full[FIELD["offset_x"] : FIELD["offset_y"] + 1] = offset
         full[FIELD["velocity_x"] : FIELD["velocity_y"] + 1] = velocity
-        f_min, f_max = FORCE_RANGE
-        full[FIELD["force_z"]] = -(f_min + 0.5 * (1.0 + a[2]) * (f_max - f_min))
+        full[FIELD["force_z"]] = force_z
         return full
 
 
@@ -216,8 +162,7 @@ class ReducedEnv(gym.Env[np.ndarray, np.ndarray]):
         self.steps = self.ticks = self.episodes = 0
         self._observation: dict[str, np.ndarray] = {}
         self._return = 0.0
-        dr_min, dr_max = paper_dr_range(self.inner.scene)
-        self._annulus = (dr_min - REACH_MARGIN, dr_max + REACH_MARGIN)
+        self._annulus = self.reduced.annulus
         self._visited: set[tuple[int, int]] = set()
 
     def _coverage(self, observation: dict[str, np.ndarray]) -> float:
