@@ -4,7 +4,7 @@ Three subcommands (``docs/learning.md``, "A learned baseline", gives the budget 
 
 .. code-block:: bash
 
-    pip install torch==2.13.0 && pip install -e ".[learn]"   # torch's CPU build first
+    pip install torch==2.13.0 && pip install -e examples/learned_search   # torch's CPU build first
     python examples/learned_search/learned_search.py train --out runs/learned --budget-s 1200
     python examples/learned_search/learned_search.py curve --out runs/learned --png docs/figures/learned_search_curve.png
     python examples/learned_search/learned_search.py evaluate --out runs/learned --n 20 --methods learned --time-limit 30
