@@ -206,7 +206,7 @@ def _load(path: str) -> Any:
         from stable_baselines3 import PPO
     except ImportError as error:  # pragma: no cover - the example's extra
         raise PegSearchError(
-            'the learned strategy needs stable-baselines3: pip install -e examples/learned_search'
+            "the learned strategy needs stable-baselines3: pip install -e examples/learned_search"
         ) from error
     torch.set_num_threads(1)
     return PPO.load(path, device="cpu")
