@@ -80,6 +80,30 @@ def test_bench_prints_its_figures_as_json(capsys):
     assert figures["profile_pinocchio_us"] < figures["profile_law_alone_us"]  # a part of it
 
 
+def test_bench_times_under_a_preset_and_its_flags_override_it(monkeypatch):
+    """``bench --preset realistic`` times the preset's conditions and noise; a flag given wins."""
+    import peg_search.experiment.bench as bench_module
+
+    seen = []
+    monkeypatch.setattr(bench_module, "run_benchmark", lambda **kw: seen.append(kw) or {"ratio": 1.0})
+    monkeypatch.setattr("peg_search.cli.app.print_benchmark", lambda *a: None, raising=False)
+    assert main(["bench", "--preset", "realistic", "--no-throughput", "--json"]) == 0
+    assert main(["bench", "--preset", "realistic", "--tau-ext", "ideal", "--no-throughput", "--json"]) == 0
+    assert main(["bench", "--no-throughput", "--json"]) == 0
+    realistic, overridden, ideal = seen
+    assert realistic["conditions"].sensing.tau_ext_source == "observer"
+    assert realistic["conditions"].world.joint_friction > 0 and realistic["noise"].tau_ext_std > 0
+    assert overridden["conditions"].sensing.tau_ext_source == "ideal"
+    assert overridden["conditions"].world.joint_friction == realistic["conditions"].world.joint_friction
+    assert ideal["conditions"].ideal and ideal["noise"].tau_ext_std == 0
+
+
+def test_bench_refuses_an_unknown_preset(capsys):
+    assert main(["bench", "--preset", "lab", "--no-throughput"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--preset" in err[0] and "realistic" in err[0]
+
+
 def test_throughput_runs_real_sweeps_for_each_method_and_worker_count():
     """Trials per minute from real sweeps (short trials here: a 3 s time limit)."""
     from peg_search.experiment.bench import run_throughput

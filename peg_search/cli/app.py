@@ -453,12 +453,24 @@ def bench(
     ] = 8,
     profile: Annotated[bool, typer.Option(help="Also split the control step into its parts.")] = False,
     joint_friction: Annotated[
-        float,
-        typer.Option("--joint-friction", help="Time with joint friction, S x the robot's identified one."),
-    ] = 0.0,
+        float | None,
+        typer.Option(
+            "--joint-friction",
+            help="Time with joint friction, S x the robot's identified one [default: the preset's].",
+            show_default=False,
+        ),
+    ] = None,
     tau_ext: Annotated[
+        str | None,
+        typer.Option(
+            "--tau-ext",
+            help="Time with tau_ext from: ideal or observer (the momentum observer) [default: the preset's].",
+            show_default=False,
+        ),
+    ] = None,
+    preset: Annotated[
         str,
-        typer.Option("--tau-ext", help="Time with tau_ext from: ideal or observer (the momentum observer)."),
+        typer.Option("--preset", help="Time under a named bundle of reality conditions: ideal or realistic."),
     ] = "ideal",
     robot: RobotOption = "iiwa14",
     as_json: Annotated[bool, typer.Option("--json", help="Print the figures as one JSON line.")] = False,
@@ -472,10 +484,12 @@ def bench(
     from peg_search.viz.console import print_benchmark
 
     scene = scene_config(robot=robot, n_segments=segments)
-    given = {"--joint-friction": joint_friction, "--tau-ext": tau_ext}
+    given = {"--preset": preset, "--joint-friction": joint_friction, "--tau-ext": tau_ext}
     with flag_errors(given):
-        conditions = conditions_from_flags(given)[0]
-    figures = run_benchmark(steps=steps, repeats=repeats, scene=scene, profile=profile, conditions=conditions)
+        conditions, noise, _ = conditions_from_flags(given)
+    figures = run_benchmark(
+        steps=steps, repeats=repeats, scene=scene, profile=profile, conditions=conditions, noise=noise
+    )
     if throughput:
         figures |= run_throughput(trials=throughput_trials, scene=scene)
     if as_json:

@@ -23,6 +23,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from peg_search.control.sensing import SensorNoise
 from peg_search.experiment.conditions import Conditions
 from peg_search.experiment.trial import TrialConfig, TrialRunner
 from peg_search.sim.config import SceneConfig
@@ -41,11 +42,16 @@ class _Recording(NamedTuple):
     ticks: int
 
 
-def _record(steps: int, scene: SceneConfig | None, conditions: Conditions | None = None) -> _Recording:
+def _record(
+    steps: int,
+    scene: SceneConfig | None,
+    conditions: Conditions | None = None,
+    noise: SensorNoise | None = None,
+) -> _Recording:
     """Press the peg (a spiral trial's Approach), then run ``steps`` recording the law's in and out."""
     config = TrialConfig(
         method="spiral", dr=0.010, theta=math.radians(30.0), scene=scene or SceneConfig(),
-        conditions=conditions or Conditions(),
+        conditions=conditions or Conditions(), noise=noise or SensorNoise(),
     )  # fmt: skip
 
     def pressed_runner() -> TrialRunner:
@@ -112,6 +118,7 @@ def run_benchmark(
     scene: SceneConfig | None = None,
     profile: bool = False,
     conditions: Conditions | None = None,
+    noise: SensorNoise | None = None,
 ) -> dict[str, Any]:
     """Time bare and full steps with the peg sliding pressed on the plate.
 
@@ -138,13 +145,14 @@ def run_benchmark(
         conditions: Reality conditions of the timed trial (joint friction, the momentum observer,
             ...); the ideal world if None. The bare step replays on the same model (with its
             friction rows).
+        noise: Sensor noise of the timed trial (a preset's); none if None.
 
     Returns:
         ``bare_step_us``, ``control_step_us``, ``ratio`` (control / bare), ``rtf`` (simulated
         seconds per wall second of the control step), the mean active contacts in each timing, the
         set-up, and with ``profile`` the parts above.
     """
-    rec = _record(steps, scene, conditions)
+    rec = _record(steps, scene, conditions, noise)
     n_steps = len(rec.torques)
     best: dict[str, float] = {}
 
