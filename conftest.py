@@ -4,6 +4,9 @@ The test suite owns its process, as the ``peg-search`` command owns its own, so 
 numeric environment (:mod:`peg_search.numeric`) that the stored rows were computed with.
 """
 
+import os
+
 from peg_search.numeric import apply_numeric_environment
 
 apply_numeric_environment()
+os.environ.setdefault("MPLBACKEND", "Agg")  # figures to files, as the command draws them

@@ -18,9 +18,11 @@ gym = pytest.importorskip("gymnasium")
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
 import peg_search.gym  # noqa: E402
+from peg_search.control.dynamics import Dynamics  # noqa: E402
 from peg_search.control.fsm import PRESS_GAINS, FsmConfig  # noqa: E402
 from peg_search.control.impedance import PEG_DOWN_RPY, Command  # noqa: E402
 from peg_search.control.knowledge import NominalGeometry  # noqa: E402
+from peg_search.control.sensing import estimate_wrench  # noqa: E402
 from peg_search.errors import GeometryError, InvalidParameterError, UnknownNameError  # noqa: E402
 from peg_search.experiment.storage import load_trial  # noqa: E402
 from peg_search.experiment.trial import TrialConfig, run_trial  # noqa: E402
@@ -187,6 +189,50 @@ def test_the_observation_holds_only_the_robots_side():
         assert not any(np.isin(value, hole[:2]).any() for value in observation.values())
     assert observation["searching"][0] == 1.0
     assert np.array_equal(observation["p_hat"], env.knowledge.p_hole_estimate_in_world)
+
+
+def _expected_observation(env: PegSearchEnv) -> dict[str, np.ndarray]:
+    """The observation rebuilt here from the reading the next tick's FSM gets and the robot's knowledge."""
+    runner = env._running()
+    reading = runner.sim.observe()
+    kin = Dynamics(runner.rig.dynamics.model).peg_kinematics(reading.q, reading.dq)  # a model of its own
+    return {
+        "q": reading.q, "dq": reading.dq, "tau_ext": reading.tau_ext, "position_peg": kin.position_peg_in_world,
+        "rotation_peg": kin.rotation_peg_to_world.reshape(9), "twist_peg": kin.twist_peg_in_world,
+        "wrench_peg": estimate_wrench(kin.jacobian_peg_in_world, reading.tau_ext),
+        "p_hat": np.array(env.knowledge.p_hole_estimate_in_world),
+    }  # fmt: skip
+
+
+def _check_each_observation_is_the_robots(env: PegSearchEnv, ticks: int) -> None:
+    """Every observation, through contact and the search, and every step's info, from the robot's side alone."""
+    observation, info = env.reset(seed=0, options={"dr": 9.0, "theta": 40.0})
+    for _ in range(ticks):
+        for name, value in _expected_observation(env).items():
+            bounds = env.observation_space[name]
+            expected = np.clip(value, bounds.low, bounds.high)
+            assert observation[name].tobytes() == expected.tobytes(), name
+        assert set(info) <= {"state", "searching"}, set(info)  # nothing of the world before the end
+        observation, _, terminated, truncated, info = env.step(_hold(env))
+        assert not (terminated or truncated)
+    assert observation["searching"][0] == 1.0  # the check reached the search
+
+
+class _RelativeToTheTruthEnv(PegSearchEnv):
+    """A leaking env: once searching, the peg's position it shows is relative to the true hole."""
+
+    def _observation(self):
+        observation = super()._observation()
+        if observation["searching"][0]:
+            truth = np.array(self.trial_config.scene.hole_position) - self.knowledge.p_hole_estimate_in_world
+            observation["position_peg"] = observation["position_peg"] - truth
+        return observation
+
+
+def test_every_observation_is_a_function_of_the_reading_and_the_knowledge():
+    _check_each_observation_is_the_robots(PegSearchEnv(), 200)
+    with pytest.raises(AssertionError, match="position_peg"):
+        _check_each_observation_is_the_robots(_RelativeToTheTruthEnv(), 200)
 
 
 # --- the episode ---------------------------------------------------------------------------------

@@ -26,8 +26,10 @@ from peg_search import strategies
 from peg_search.control import fsm as fsm_module
 from peg_search.control.fsm import InsertionFsm
 from peg_search.control.knowledge import RobotKnowledge
+from peg_search.control.sensing import Observation
 from peg_search.experiment import trial as trial_module
 from peg_search.experiment.conditions import Conditions
+from peg_search.experiment.rig import Rig
 from peg_search.experiment.sweep import SweepConfig
 from peg_search.experiment.trial import TrialConfig, TrialRunner, robot_fsm, robot_knowledge
 from peg_search.sim.config import SceneConfig, WorldConditions
@@ -83,6 +85,7 @@ def test_decision_code_cannot_import_the_simulator():
 
 
 def test_strategy_and_fsm_inputs_are_observations():
+    assert Observation._fields == ("time", "q", "dq", "tau_ext")  # a reading holds nothing else
     params = inspect.signature(SearchStrategy.step).parameters
     assert list(params) == ["self", "time", "observation", "kinematics"]
     assert list(inspect.signature(InsertionFsm.update).parameters) == ["self", "observation"]
@@ -143,6 +146,11 @@ def _difference(a: Any, b: Any, path: str = "") -> str | None:
     return next((d for name, x, y in pairs if (d := _difference(x, y, f"{path}.{name}")) is not None), None)
 
 
+def _model_state(dynamics: Any) -> dict[str, Any]:
+    """Everything the robot's model object carries but its scratch buffers (Pinocchio's model by value)."""
+    return {name: value for name, value in vars(dynamics).items() if name not in ("data", "_law_views")}
+
+
 class _Told:
     """What a runner hands the robot side: its knowledge, and every FSM's and strategy's arguments."""
 
@@ -155,7 +163,7 @@ class _Told:
         def fsm(*args: Any, **kwargs: Any) -> InsertionFsm:
             arguments = dict(signature.bind(*args, **kwargs).arguments)
             arguments["strategy"] = type(arguments["strategy"])  # its own arguments are recorded below
-            arguments["dynamics"] = arguments["dynamics"].model  # Pinocchio's model compares by value
+            arguments["dynamics"] = _model_state(arguments["dynamics"])
             self.fsm_arguments.append(arguments)
             return fsm_class(*args, **kwargs)
 
@@ -241,14 +249,25 @@ class _RunnerHandingTheFsmTheTrueHole(TrialRunner):
         self.strategy = self.fsm.strategy
 
 
-@pytest.mark.parametrize("leak", ["knowledge", "fsm"])
+class _RunnerWhoseModelKnowsTheHole(TrialRunner):
+    """A leaking runner: the robot's model object it hands the FSM carries the true hole."""
+
+    def __init__(self, config: TrialConfig, rig: Rig | None = None) -> None:
+        rig = rig or Rig.build(config.scene, config.noise, config.seed, config.conditions)
+        rig.dynamics.hint = np.array(config.scene.hole_position)  # type: ignore[attr-defined]
+        super().__init__(config, rig)
+
+
+@pytest.mark.parametrize("leak", ["knowledge", "fsm", "model"])
 def test_the_check_catches_a_runner_that_leaks_the_true_hole(leak, monkeypatch):
     near, far = _worlds("belief", "shifted")
     runner_type: type[TrialRunner] = TrialRunner
     if leak == "knowledge":
         monkeypatch.setattr(trial_module, "robot_knowledge", _knowledge_with_the_true_hole)
-    else:
+    elif leak == "fsm":
         runner_type = _RunnerHandingTheFsmTheTrueHole
+    else:
+        runner_type = _RunnerWhoseModelKnowsTheHole
     with pytest.raises(AssertionError, match="told something of the true hole"):
         check_blind_to_the_true_hole(near, far, monkeypatch, runner_type)
 
@@ -273,7 +292,11 @@ def check_replay_reproduces_every_command(
     while not runner.tick():
         pass
     assert runner.outcome is not None and runner.outcome.value == "success"
-    replica = robot_fsm(robot_knowledge(config), runner.rig.dynamics)  # from the knowledge, not the runner
+    # From the knowledge, and the robot's model built anew in a world whose hole lies elsewhere: the
+    # replay shares no object with the trial's runner.
+    elsewhere = dataclasses.replace(config.scene, hole_position=(0.61, 0.02, 0.2))
+    dynamics = Rig.build(elsewhere, config.noise, config.seed, config.conditions).dynamics
+    replica = robot_fsm(robot_knowledge(config), dynamics)
     for tick, (observation, command) in enumerate(ticks):
         difference = _difference(replica.update(observation), command, f"tick {tick}")
         assert difference is None, f"the replay's command differs from the trial's: {difference}"

@@ -21,7 +21,8 @@ try:  # Gymnasium sets PYGAME_HIDE_SUPPORT_PROMPT on its own import: what peg_se
     import gymnasium
 except ModuleNotFoundError:
     pass
-before = dict(os.environ)
+import matplotlib
+before = dict(os.environ), matplotlib.get_backend()  # MPLBACKEND=svg: any choice would show
 import peg_search, peg_search.cli, peg_search.experiment.trial
 for info in pkgutil.walk_packages(peg_search.__path__, "peg_search."):
     try:
@@ -29,8 +30,10 @@ for info in pkgutil.walk_packages(peg_search.__path__, "peg_search."):
     except ModuleNotFoundError as exc:  # a module of an optional extra that is not installed
         if exc.name not in ("gymnasium", "ray", "stable_baselines3"):
             raise
-changed = {k for k in set(before) | set(os.environ) if before.get(k) != os.environ.get(k)}
+environ, backend = before
+changed = {k for k in set(environ) | set(os.environ) if environ.get(k) != os.environ.get(k)}
 assert not changed, changed
+assert matplotlib.get_backend() == backend, (backend, matplotlib.get_backend())
 print(len(list(pkgutil.walk_packages(peg_search.__path__, "peg_search."))))
 """
 
@@ -48,13 +51,13 @@ print(result.outcome, round(result.sim_time_s, 2))
 """
 
 
-def _fresh_python(code: str) -> subprocess.CompletedProcess[str]:
-    env = {k: v for k, v in os.environ.items() if k not in WATCHED}
+def _fresh_python(code: str, **extra: str) -> subprocess.CompletedProcess[str]:
+    env = {k: v for k, v in os.environ.items() if k not in WATCHED} | extra
     return subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=False)
 
 
 def test_importing_every_module_leaves_the_environment_alone():
-    done = _fresh_python(EVERY_MODULE)
+    done = _fresh_python(EVERY_MODULE, MPLBACKEND="svg")
     assert done.returncode == 0, done.stderr
     assert int(done.stdout.strip()) > 40  # every module was walked, not just the package
 

@@ -259,6 +259,8 @@ class LearnedPolicy:
 
 def train(args: argparse.Namespace) -> Path:
     """Train PPO for ``--budget-s`` of wall time (or ``--steps`` agent steps, whichever ends first)."""
+    if args.grid_seed == HELD_OUT_SEED:
+        raise SystemExit(f"--grid-seed {HELD_OUT_SEED} is the project's held-out set: train on another seed")
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback

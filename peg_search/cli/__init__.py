@@ -7,6 +7,7 @@ runs the app; ``main`` and ``make_app`` are loaded on first use.
 
 from __future__ import annotations
 
+import os
 import sys
 from typing import TYPE_CHECKING, Any
 
@@ -19,8 +20,13 @@ __all__ = ["main", "make_app", "run"]
 
 
 def run() -> None:
-    """Console-script entry point: the numeric environment, then :func:`~peg_search.cli.app.main`."""
+    """Console-script entry point: the numeric environment, then :func:`~peg_search.cli.app.main`.
+
+    The command draws its figures to files only, so it also takes Matplotlib's file backend
+    (``MPLBACKEND=Agg``, unless set); importing the package chooses none.
+    """
     apply_numeric_environment()
+    os.environ.setdefault("MPLBACKEND", "Agg")
     from peg_search.cli.app import main
 
     sys.exit(main())

@@ -15,19 +15,16 @@ parameters).
 
 from __future__ import annotations
 
+import itertools
+import math
+import textwrap
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import matplotlib
-import matplotlib.ticker
-
-matplotlib.use("Agg")
-import itertools
-import math
-import textwrap
-
 import matplotlib.pyplot as plt
+import matplotlib.ticker
 import numpy as np
 from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
