@@ -70,8 +70,8 @@ STORES = (
         "results", {}, (("tilt", 0, 0), ("tilt", 9, 31), ("tilt", 4, 47), ("spiral", 0, 12)), "Haswell"
     ),
     PinnedStore("belief-results", {"methods": "belief"}, (("belief", 0, 5), ("belief", 7, 44)), "Haswell"),
-    # Stored before the kernels were pinned, on a machine whose kernel was not recorded.
     PinnedStore("results/panda-tilt", {"methods": "tilt", "robot": "panda"}, (("tilt", 2, 17),)),
+    # Stored before the kernels were pinned, on a machine whose kernel was not recorded.
     PinnedStore(
         "shapes/square-spiral",
         {"methods": "spiral", "peg_shape_name": "square", "peg_size": "20"},
