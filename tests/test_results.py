@@ -97,8 +97,10 @@ _RECOMPUTED: dict[str, Any] = {}
 
 def _recomputed(
     store: PinnedStore,
-) -> tuple[dict[tuple[str, int, int], tuple[Any, ...]], dict[str, Any], list[Any]]:
-    """(stored rows, their recorded versions, recomputed rows) for ``store``; each store once per session."""
+) -> tuple[
+    dict[tuple[str, int, int], tuple[Any, ...]], dict[tuple[str, int, int], dict[str, Any]], list[Any]
+]:
+    """(stored rows, each row's recorded versions, recomputed rows) for ``store``; each store once per session."""
     if store.path not in _RECOMPUTED:
         _RECOMPUTED[store.path] = _recompute(store)
     return _RECOMPUTED[store.path]
@@ -106,7 +108,9 @@ def _recomputed(
 
 def _recompute(
     store: PinnedStore,
-) -> tuple[dict[tuple[str, int, int], tuple[Any, ...]], dict[str, Any], list[Any]]:
+) -> tuple[
+    dict[tuple[str, int, int], tuple[Any, ...]], dict[tuple[str, int, int], dict[str, Any]], list[Any]
+]:
     path = DOCS / store.path / "results.sqlite"
     if not path.exists():
         pytest.skip(f"no committed store {path} (an installed package without docs/)")
@@ -116,7 +120,7 @@ def _recompute(
     assert stored_hash == config.experiment_hash(), f"{store.path}: the sweep's parameters changed"
     tasks = {t.key: t for t in grid(config)}
     stored, now = {}, []
-    recorded: dict[str, Any] = {}
+    recorded: dict[tuple[str, int, int], dict[str, Any]] = {}
     rig = None
     for key in store.rows:
         row = db.execute(
@@ -125,7 +129,7 @@ def _recompute(
         ).fetchone()
         assert row is not None, (store.path, key)
         stored[key] = tuple(row[:-1])
-        recorded = json.loads(row[-1]) if row[-1] else {}
+        recorded[key] = json.loads(row[-1]) if row[-1] else {}
         task = tasks[key]
         rig = rig or Rig.build(task.config.scene, task.config.noise, task.config.seed, task.config.conditions)
         result = run_trial(task.config, rig)
@@ -170,9 +174,10 @@ def exact_mismatch(recorded: dict[str, Any], here: dict[str, Any], blas_core: st
 @pytest.mark.parametrize("store", STORES, ids=[s.path for s in STORES])
 def test_committed_rows_reproduce_to_the_bit_where_the_environment_matches(store):
     stored, recorded, now = _recomputed(store)
-    why = exact_mismatch(recorded, versions(), store.blas_core)
-    if why is not None:
-        pytest.skip(f"bit-exact comparison needs the rows' environment: {why}")
+    here = versions()
+    why = {key: exact_mismatch(recorded[key], here, store.blas_core) for key, _ in now}
+    if any(why.values()):  # each row by its own record: one that differs skips the store's check
+        pytest.skip(f"bit-exact comparison needs the rows' environment: {next(w for w in why.values() if w)}")
     for key, values in now:
         assert values == stored[key], (store.path, key)
 
