@@ -114,16 +114,21 @@ def print_benchmark(console: Console, figures: dict[str, float]) -> None:
     console.print(table)
 
 
+def _progress_bar(console: Console, unit: str = "", *tail: TextColumn) -> Progress:
+    """The one progress bar of long work: label, bar, done/total (of ``unit``), elapsed time and ETA."""
+    units = (TextColumn(unit),) if unit else ()
+    return Progress(
+        TextColumn("[bold]{task.fields[label]}[/]"), BarColumn(), MofNCompleteColumn(), *units,
+        TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(), *tail, console=console,
+    )  # fmt: skip
+
+
 class SweepProgress:
     """A rich progress bar for a sweep: done/total, ETA, running success counts per method."""
 
     def __init__(self, console: Console) -> None:
         self.console = console
-        self.progress = Progress(
-            TextColumn("[bold]{task.fields[label]}[/]"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-            TextColumn("ETA"), TimeRemainingColumn(), TextColumn("{task.description}"),
-            console=console,
-        )  # fmt: skip
+        self.progress = _progress_bar(console, "", TextColumn("{task.description}"))
         self.counts: dict[str, list[int]] = {}
         self.task: TaskID | None = None
 
@@ -159,10 +164,7 @@ def frame_progress(console: Console, label: str = "video") -> Iterator[Callable[
     Yields the ``on_frame`` callback of :func:`peg_search.viz.video.write_video`: called after each
     frame with the frames done and the frames in all.
     """
-    progress = Progress(
-        TextColumn("[bold]{task.fields[label]}[/]"), BarColumn(), MofNCompleteColumn(), TextColumn("frames"),
-        TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(), console=console,
-    )  # fmt: skip
+    progress = _progress_bar(console, "frames")
     tasks: list[TaskID] = []
 
     def frame(done: int, total: int) -> None:
