@@ -216,8 +216,8 @@ def _context() -> SearchContext:
 
 
 def test_an_emptied_belief_fails_with_its_reason():
-    """Observations that rule out every hypothesis end the search in Fail, with that reason."""
-    config = BeliefConfig(outlier=0.0, angle_floor=1e-3, offset_floor=1e-5)
+    """Without the sweep, observations that rule out every hypothesis end the search in Fail, with that reason."""
+    config = BeliefConfig(outlier=0.0, angle_floor=1e-3, offset_floor=1e-5, sweep_speed=0.0)
     strategy = BeliefSearch(config)
     strategy.start(_context())
     assert strategy.belief is not None and strategy.belief.plausible(config.rule_out)
@@ -239,7 +239,7 @@ def test_an_emptied_belief_fails_with_its_reason():
 def test_a_retry_keeps_the_belief():
     """With --retries, a failed approach resets, re-approaches and searches on with what it learned."""
     config = TrialConfig(method="belief", dr=0.010, theta=math.radians(60.0),
-                         strategy=BeliefConfig(max_probes=1), fsm=FsmConfig(retries=2))  # fmt: skip
+                         strategy=BeliefConfig(max_probes=1, sweep_speed=0.0), fsm=FsmConfig(retries=2))  # fmt: skip
     runner = TrialRunner(config)
     while not runner.tick():
         pass

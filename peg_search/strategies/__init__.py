@@ -18,7 +18,7 @@ from peg_search.strategies.base import (
     SearchStrategy,
 )
 from peg_search.strategies.belief import MOVE as BELIEF_MOVE
-from peg_search.strategies.belief import PROBE, SETTLE, BeliefConfig, BeliefSearch
+from peg_search.strategies.belief import PROBE, SETTLE, SWEEP, BeliefConfig, BeliefSearch
 from peg_search.strategies.blind import BlindPathSearch
 from peg_search.strategies.lissajous import LissajousConfig, LissajousSearch
 from peg_search.strategies.registry import (
@@ -119,7 +119,7 @@ register(
         name=BeliefSearch.name,
         factory=BeliefSearch,
         config_type=BeliefConfig,
-        phases={PROBE: "#e65100", SETTLE: "#8d6e63", BELIEF_MOVE: "#2196f3"},
+        phases={PROBE: "#e65100", SETTLE: "#8d6e63", BELIEF_MOVE: "#2196f3", SWEEP: "#9c27b0"},
         options=(
             StrategyOption("--belief-force", "force", "Belief: peak rim force of a push [N].", unit="N"),
             StrategyOption("--belief-ramp", "ramp_time", "Belief: rim force ramp time [s].", unit="s"),
@@ -142,6 +142,13 @@ register(
                 "Belief, square or rect peg: assumed std of the hole's unknown yaw [deg].",
                 math.pi / 180.0,
                 "deg",
+            ),
+            StrategyOption(
+                "--belief-sweep-speed",
+                "sweep_speed",
+                "Belief: path speed of the sweep of b's support once pushes fail; 0: fail [mm/s].",
+                1e-3,
+                "mm/s",
             ),
         ),
         summary="a kept belief over the hole: pushes chosen from it, Moves to its mode, misses counted",

@@ -44,15 +44,18 @@ from peg_search.strategies.polygon_model import (
     PolygonPushObservation,
     boundary_points,
 )
+from peg_search.strategies.sweep import SweepPath
 from peg_search.strategies.tilt import tilt_angle
 from peg_search.validation import bounded, validate
 
-__all__ = ["MOVE", "PROBE", "SETTLE", "BeliefConfig", "BeliefSearch"]
+__all__ = ["MOVE", "PROBE", "SETTLE", "SWEEP", "BeliefConfig", "BeliefSearch"]
 
+#: The firmest push [N]: twice the boost's 100 N, which the realistic preset's friction needed.
+MAX_PUSH_FORCE = 200.0
 #: FSM ticks over which the seat's face must have stopped turning (0.2 s at 50 Hz) [-].
 _STILL_TICKS = 10
 
-PROBE, SETTLE, MOVE = "Probe", "Settle", "Move"
+PROBE, SETTLE, MOVE, SWEEP = "Probe", "Settle", "Move", "Sweep"
 
 
 @dataclass(frozen=True)
@@ -152,9 +155,17 @@ class BeliefConfig:
         yaw_std: A polygonal peg only: the standard deviation of the hole's yaw about the peg's,
             which the robot does not know. It widens the tilt line's likelihood and shrinks the
             drop square (``docs/shapes.md``) [rad].
+        sweep_speed: Path speed of the sweep of b's support that follows when the pushes allowed
+            are spent or every hypothesis is ruled out (:mod:`peg_search.strategies.sweep`),
+            instead of failing; 0 fails there. The default is the blind spiral's speed at its end
+            (0.8 rad/s x 20.5 mm), at which its drops are measured [m/s].
+        escalate: Whether pushes that tilted nothing on an approach (``max_probes`` of them) are
+            tried again from b_0 with the force raised by ``boost_force / force`` each time, up
+            to 200 N, before the sweep: the joints' friction can hold the peg flat against a
+            60 N push.
     """
 
-    force: float = bounded(60.0, unit="N", low=0.0, high=200.0, low_open=True)
+    force: float = bounded(60.0, unit="N", low=0.0, high=MAX_PUSH_FORCE, low_open=True)
     seat_time: float = bounded(0.15, unit="s", low=0.0)
     ramp_time: float = bounded(0.1, unit="s", low=0.0, high=10.0, low_open=True)
     hold_time: float = bounded(0.6, unit="s", low=0.0, high=10.0)
@@ -208,6 +219,8 @@ class BeliefConfig:
     seat_still: float = bounded(math.radians(0.02), unit="rad", low=0.0)
     seat_damping: float = bounded(0.1, unit="N m s/rad", low=0.0)
     yaw_std: float = bounded(math.radians(1.0), unit="rad", low=0.0, high=math.radians(10.0))
+    sweep_speed: float = bounded(0.016, unit="m/s", low=0.0, high=MAX_PATH_SPEED)
+    escalate: bool = True
 
     #: Fields added after sweeps were stored: left out of a sweep's hash at their defaults.
     later_fields: ClassVar[tuple[str, ...]] = ("retilt_confidence", "yaw_std")
@@ -230,7 +243,7 @@ class BeliefConfig:
             return 0.0
         force = self.force * min(t / self.ramp_time, 1.0)
         extra = t - self.ramp_time - self.hold_time
-        if boosted and extra > 0.0:
+        if boosted and extra > 0.0 and self.boost_force > self.force:
             force += (self.boost_force - self.force) * min(extra / self.ramp_time, 1.0)
         return force
 
@@ -296,7 +309,7 @@ class BeliefSearch(SearchStrategy):
     name: ClassVar[str] = "belief"
 
     def __init__(self, config: BeliefConfig | None = None) -> None:
-        self.config = config or BeliefConfig()
+        self.config = self._configured = config or BeliefConfig()
         self.belief: GridBelief | None = None
         self.attempts = 0
         self._snapshot: BeliefSnapshot | None = None
@@ -307,7 +320,7 @@ class BeliefSearch(SearchStrategy):
 
     def start(self, context: SearchContext) -> None:
         """Begin from the pressed start pose; a re-approach keeps b (``keep_belief``)."""
-        c = self.config
+        c = self.config = self._configured
         self.context = context
         self.attempts += 1
         centre = context.position_start_in_world[:2].copy()
@@ -315,16 +328,7 @@ class BeliefSearch(SearchStrategy):
         peg, hole = context.peg_footprint, context.hole_footprint
         self._polygon = peg is not None and hole is not None and peg.shape != "round"
         if not keep:
-            if peg is not None and hole is not None and self._polygon:
-                self.belief = FootprintBelief.over(centre, peg, hole, c.grid_step, c.refine_step)
-            else:
-                self.belief = GridBelief(
-                    centre,
-                    context.hole_radius - context.peg_radius,
-                    context.hole_radius + context.peg_radius,
-                    c.grid_step,
-                    c.refine_step,
-                )
+            self.belief = self._prior(centre)
             self._start_xy = centre
         self._peg_centre = centre
         self._plate = context  # the context with the orientation of the plate's face, once seen
@@ -342,7 +346,11 @@ class BeliefSearch(SearchStrategy):
         self._settle_until: float | None = None
         self._target: np.ndarray | None = None  # where a Move back to the start goes, else None
         self._probes = 0
+        self._tilts = 0  # pushes of this approach that tilted
         self._failure: str | None = None
+        self._sweep: SweepPath | None = None
+        self._sweep_start = 0.0
+        self._sweep_reason = ""
         self._mode = None
         self._tilted_here = False
         gains = context.press_gains
@@ -364,6 +372,15 @@ class BeliefSearch(SearchStrategy):
             damping_rotation_in_tool=(c.seat_damping, c.seat_damping, gains.damping_rotation_in_tool[2]),
         )
         self._decide(0.0)
+
+    def _prior(self, centre: np.ndarray) -> GridBelief:
+        """b_0 about ``centre``: uniform over where the peg overlaps the hole partly."""
+        c, ctx = self.config, self.context
+        peg, hole = ctx.peg_footprint, ctx.hole_footprint
+        if peg is not None and hole is not None and self._polygon:
+            return FootprintBelief.over(centre, peg, hole, c.grid_step, c.refine_step)
+        radii = (ctx.hole_radius - ctx.peg_radius, ctx.hole_radius + ctx.peg_radius)
+        return GridBelief(centre, *radii, c.grid_step, c.refine_step)
 
     def estimate(self) -> np.ndarray | None:
         """e_hat: b's mode relative to the first search start [m], once anything was observed."""
@@ -400,6 +417,8 @@ class BeliefSearch(SearchStrategy):
     def _act(self, time: float, kinematics: PegKinematics) -> SearchAction:
         if self._failure is not None:
             return SearchAction(PROBE, self._plate.press_at(self._peg_centre), self._failure)
+        if self._sweep is not None:
+            return self._sweeping(time)
         if self._push is not None:
             return self._probe(time, kinematics)
         if self._settle_until is not None:
@@ -416,8 +435,10 @@ class BeliefSearch(SearchStrategy):
         c, ctx, belief = self.config, self.context, self.belief
         assert belief is not None
         if not belief.plausible(c.rule_out):
-            self._failure = (
-                f"belief empty: every hypothesis ruled out after {len(belief.observations)} observations"
+            self._give_up(
+                f"belief empty: every hypothesis ruled out after {len(belief.observations)} observations",
+                time,
+                emptied=True,
             )
             return
         if isinstance(belief, FootprintBelief):
@@ -433,7 +454,7 @@ class BeliefSearch(SearchStrategy):
                 self._settle_until = time + c.settle_time
                 return
         if self._probes >= c.max_probes:
-            self._failure = f"no drop after {self._probes} pushes on this approach"
+            self._give_up(f"no drop after {self._probes} pushes on this approach", time)
             return
         if isinstance(belief, FootprintBelief):
             self._probes += 1
@@ -454,6 +475,50 @@ class BeliefSearch(SearchStrategy):
                 return
         self._probes += 1
         self._push = _Push(float(angles[int(np.argmax(p_tilt))]), time)
+
+    def _give_up(self, reason: str, time: float, emptied: bool = False) -> None:
+        """Push harder, sweep b's support from where the peg is (``sweep_speed``), or fail with ``reason``.
+
+        Pushes that tilted nothing anywhere refute the push's model, not the hypotheses they
+        ruled out (the joints' friction holds the peg flat against the push's moment): the search
+        starts over from b_0 with the force raised by ``boost_force / force`` (100 N, 167 N, then
+        :data:`MAX_PUSH_FORCE`, from the default 60 N).
+        """
+        c, ctx, belief = self.config, self.context, self.belief
+        assert belief is not None
+        first = self._configured
+        if (
+            not emptied
+            and self._tilts == 0
+            and c.escalate
+            and first.force < first.boost_force
+            and c.force < MAX_PUSH_FORCE
+        ):
+            force = min(c.force * first.boost_force / first.force, MAX_PUSH_FORCE)
+            self.config = dataclasses.replace(c, force=force)
+            self.belief, self._probes = self._prior(self._start_xy), 0
+            self._decide(time)
+            return
+        if c.sweep_speed <= 0.0:
+            self._failure = reason
+            return
+        weights = None if emptied else belief.weights()
+        clearance = 2.0 * (ctx.hole_radius - ctx.peg_radius)
+        self._sweep = SweepPath(
+            self._peg_centre, self._start_xy, belief.points_xy_in_world, weights, clearance, c.sweep_speed
+        )
+        self._sweep_start, self._sweep_reason = time, reason
+
+    def _sweeping(self, time: float) -> SearchAction:
+        """Press along the sweep; fail once it has ended without a drop."""
+        assert self._sweep is not None
+        t = time - self._sweep_start
+        xy, velocity = self._sweep.at(t)
+        command = self._plate.press_at(xy, velocity)
+        if t > self._sweep.duration + 0.5:
+            reason = f"{self._sweep_reason}, nor in a {self._sweep.duration:.0f} s sweep of b's support"
+            return SearchAction(SWEEP, command, reason)
+        return SearchAction(SWEEP, command)
 
     def _polygon_push(self, belief: FootprintBelief, time: float) -> _Push:
         """The next push at a boundary point (a vertex or one of ``n_angles`` along the edges).
@@ -515,6 +580,8 @@ class BeliefSearch(SearchStrategy):
     ) -> None:
         assert self.belief is not None
         self.belief.update(observation)
+        if isinstance(observation, PushObservation | PolygonPushObservation):
+            self._tilts += observation.tilted
         if isinstance(observation, PolygonPushObservation):
             self._tilted_here = self._tilted_here or observation.tilted
         elif isinstance(observation, BoxMoveObservation):
