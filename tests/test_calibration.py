@@ -4,6 +4,7 @@ the arm, and the calibration is exactly nothing in the ideal world."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -22,14 +23,15 @@ BELIEF = ("belief", 0.012, 40.0)
 TILT = ("tilt", 0.0066, -137.0)
 #: The offset of the tests [N m].
 BIAS = 1.5
-#: The tilt search's on both paths [N m]: it holds to about 1 N m there (the part of the offset in
-#: the null space of the peg's Jacobian is felt, not compensated: on a 4 x 6 subgrid 23/24 at 0.5 N m,
-#: 7/24 at 1.5 N m).
-TILT_BIAS = 1.0
+#: Displacements (dr [m], theta [deg]) the tilt search lost at 1.5 N m on both paths while the
+#: calibration took the felt offset off as a Cartesian wrench at the free-air posture (overshoots,
+#: direction errors 41-169 deg; 33/120 on the study's subgrid), and finds with it cancelled in
+#: joint space.
+TILT_LOST_TO_A_CARTESIAN_TARE = ((0.010, 45.0), (0.00667, -180.0), (0.015, 90.0))
 
 
 def _bias(path: str, case: tuple[str, float, float]) -> float:
-    return TILT_BIAS if path == "both" and case[0] == "tilt" else BIAS
+    return BIAS
 
 
 def _run(method: str, dr: float, theta_deg: float, sensing: SensingConditions, time_limit: float = 30.0):
@@ -74,6 +76,46 @@ def test_the_calibration_tells_an_offset_that_moves_the_arm_from_one_that_does_n
     expected = read if path == "both" else np.zeros(6)
     np.testing.assert_allclose(real[:3], expected[:3], atol=0.2)
     np.testing.assert_allclose(real[3:], expected[3:], atol=0.1)
+    # the joint torque felt, cancelled by the joint feed-forward: the whole offset on both paths
+    # (the springs' share snapped to 1), none on the reading alone
+    felt = BIAS * signs if path == "both" else np.zeros(7)
+    np.testing.assert_allclose(made.tau_real, felt, atol=1e-9)
+
+
+def test_the_share_is_clipped_and_snapped_to_none_or_all_near_them():
+    tolerance = calibration.FREE_AIR_SHARE_TOLERANCE
+    for measured, share in (
+        (-0.3, 0.0),
+        (0.5 * tolerance, 0.0),
+        (0.5, 0.5),
+        (1.0 - 0.5 * tolerance, 1.0),
+        (1.2, 1.0),
+    ):
+        assert calibration.snapped_share(measured) == share, measured
+
+
+def test_the_calibration_cancels_the_felt_torque_in_joint_space():
+    """Every command after the calibration carries the joint feed-forward -tau_real, added to one
+    the command already had; its Cartesian feed-forward is left as the strategy set it."""
+    runner, _ = _run(*TILT, SensingConditions(tau_bias=BIAS), time_limit=2.5)
+    made = runner.fsm.calibration
+    assert made is not None and made.active
+    command = runner.fsm.update(runner.sim.observe())
+    np.testing.assert_array_equal(command.torque_ff, -made.tau_real)
+    assert not np.any(command.wrench_ff_in_world)  # the descent's, untouched
+    base = np.arange(7.0)
+    with_ff = made.compensated(dataclasses.replace(command, torque_ff=base))
+    np.testing.assert_array_equal(with_ff.torque_ff, base - made.tau_real)
+
+
+@pytest.mark.parametrize(("dr", "theta_deg"), TILT_LOST_TO_A_CARTESIAN_TARE)
+def test_the_tilt_search_holds_at_1_5_nm_on_both_paths(dr, theta_deg):
+    """The tilt search at the rotational stiffness of 1 N m/rad reads a tilt from 0.005 N m
+    about {P}: a Cartesian tare frozen at the free-air posture left 0.05 N m of the offset once
+    the posture moved, and these trials overshot along a wrong direction."""
+    _, result = _run("tilt", dr, theta_deg, SensingConditions(tau_bias=BIAS, tau_bias_path="both"))
+    assert result.outcome == "success", result.reason
+    assert result.metrics.direction_error_deg < 5.0
 
 
 @pytest.mark.parametrize(

@@ -115,6 +115,8 @@ def _reference_torque(controller, q, dq, command):
         + j.T @ wrench
         + null @ (g.null_stiffness * (q0 - q) - g.null_damping * dq)
     )
+    if command.torque_ff is not None:
+        tau = tau + command.torque_ff
     return np.clip(tau, -controller.torque_limit, controller.torque_limit)
 
 
@@ -122,7 +124,7 @@ def test_fast_law_equals_the_equation_at_random_states():
     rig = Rig.build()
     rng = np.random.default_rng(5)
     q_home = np.array(rig.scene.robot.q_home)
-    for _ in range(30):
+    for k in range(30):
         q = q_home + rng.normal(0, 0.3, 7)
         dq = rng.normal(0, 0.5, 7)
         gains = ImpedanceGains(
@@ -140,6 +142,7 @@ def test_fast_law_equals_the_equation_at_random_states():
             twist_d_in_world=rng.normal(0, 0.05, 6),
             wrench_ff_in_world=rng.normal(0, 5, 6),
             point_ff_in_peg=rng.normal(0, 0.01, 3),
+            torque_ff=rng.normal(0, 2, 7) if k % 2 else None,  # the joint feed-forward, or none
         )
         fast = rig.controller.torque(q, dq, command)
         np.testing.assert_allclose(

@@ -15,14 +15,14 @@ import numpy as np
 
 __all__ = ["N_PARAMS", "N_WORK", "law_kernel", "pack_gains", "pack_params"]
 
-# Layout of ``params``: first what each command sets, then the constant block, which many commands
-# share (packed once per gain set, :func:`pack_gains`): gains, torque limits, and the placement of
-# {P} on the peg's joint (rotation row by row, then translation).
-P_D, TWIST_D, RPY_D, F_FF, M_FF, POINT, Q_NULL = 0, 3, 9, 12, 15, 18, 21
+# Layout of ``params``: first what each command sets (the joint feed-forward last), then the
+# constant block, which many commands share (packed once per gain set, :func:`pack_gains`): gains,
+# torque limits, and the placement of {P} on the peg's joint (rotation row by row, then translation).
+P_D, TWIST_D, RPY_D, F_FF, M_FF, POINT, Q_NULL, TAU_FF = 0, 3, 9, 12, 15, 18, 21, 28
 K_T, D_T, K_R, D_R, MAX_ERR, K_NULL, D_NULL, LIMIT, FRAME_R, FRAME_P = (
-    28, 31, 34, 37, 40, 41, 42, 43, 50, 59,
+    35, 38, 41, 44, 47, 48, 49, 50, 57, 66,
 )  # fmt: skip
-N_PARAMS = 62
+N_PARAMS = 69
 #: Scratch entries :func:`law_kernel` needs for a 7-joint arm.
 N_WORK = 124
 
@@ -48,10 +48,10 @@ def pack_gains(
 
 def pack_params(
     position_d: np.ndarray, twist_d: np.ndarray, rpy_d: np.ndarray, wrench_ff: np.ndarray,
-    point_ff: np.ndarray, q_null: np.ndarray, gains_block: np.ndarray,
+    point_ff: np.ndarray, q_null: np.ndarray, torque_ff: np.ndarray, gains_block: np.ndarray,
 ) -> np.ndarray:  # fmt: skip
     """Pack one command's values and its gains block into the kernel's parameter vector."""
-    return np.concatenate([position_d, twist_d, rpy_d, wrench_ff, point_ff, q_null, gains_block])
+    return np.concatenate([position_d, twist_d, rpy_d, wrench_ff, point_ff, q_null, torque_ff, gains_block])
 
 
 @numba.njit(cache=True, fastmath=False)
@@ -194,7 +194,7 @@ def law_kernel(
             b[i] -= a[k, i] * b[k]
         b[i] /= a[i, i]
     for j in range(nv):
-        s = nonlinear[j] + posture[j]
+        s = nonlinear[j] + posture[j] + params[TAU_FF + j]
         for i in range(6):
             s += jacobian[i, j] * (wrench[i] - b[i])
         limit = params[LIMIT + j]

@@ -8,9 +8,9 @@ The two differ in what they do: a real wrench F displaces the arm against its im
 spring holds it, by :math:`K^{-1}F`; an offset of the reading alone moves nothing. The calibration
 reads both over the Approach's free-air window (:data:`peg_search.control.fsm.FREE_AIR_HEIGHT`),
 then takes the reading's mean off every later reading (the FSM's contact tests and the strategy
-see calibrated readings) and the real wrench off every command's feed-forward (the law, told of
-the wrench the arm feels, cancels it), as a torque-controlled arm's controller zeroes its torque
-sensors' offsets in free air before a task. The :class:`~peg_search.control.sensing.Observation`
+see calibrated readings) and cancels the real part of it by a joint feed-forward on every command
+(the law, told of the joint torque the arm feels, cancels it at every posture), as a
+torque-controlled arm's controller zeroes its torque sensors' offsets in free air before a task. The :class:`~peg_search.control.sensing.Observation`
 type stays (q, dq, tau_ext).
 """
 
@@ -26,11 +26,13 @@ from peg_search.control.impedance import Command, euler_rate_matrix, rpy_of, wra
 from peg_search.control.sensing import Observation
 
 __all__ = [
+    "FREE_AIR_SHARE_TOLERANCE",
     "FREE_AIR_SIGNIFICANCE",
     "FREE_AIR_TICKS",
     "FreeAirCalibration",
     "FreeAirCalibrator",
     "significant_mean",
+    "snapped_share",
     "spring_wrench_in_world",
     "tared",
 ]
@@ -40,6 +42,9 @@ __all__ = [
 FREE_AIR_TICKS = 50
 #: A component of a free-air mean within this many standard errors of zero is taken as zero [-].
 FREE_AIR_SIGNIFICANCE = 3.0
+#: A share of the reading the springs bear out within this of 1 is taken as 1 (all of it felt),
+#: within this of 0 as 0 (none of it) [-] (:meth:`FreeAirCalibrator.result`).
+FREE_AIR_SHARE_TOLERANCE = 0.1
 
 
 def significant_mean(samples: list[np.ndarray]) -> np.ndarray | None:
@@ -56,6 +61,17 @@ def significant_mean(samples: list[np.ndarray]) -> np.ndarray | None:
         error = values.std(axis=0, ddof=1) / np.sqrt(len(values))
         mean[np.abs(mean) <= FREE_AIR_SIGNIFICANCE * error] = 0.0
     return mean
+
+
+def snapped_share(share: float) -> float:
+    """The share of the reading the arm feels, clipped to [0, 1] and snapped to 0 or 1 near them.
+
+    Within :data:`FREE_AIR_SHARE_TOLERANCE` of 1 it is 1, of 0 it is 0; between, as measured.
+    """
+    share = min(max(float(share), 0.0), 1.0)
+    if share >= 1.0 - FREE_AIR_SHARE_TOLERANCE:
+        return 1.0
+    return 0.0 if share <= FREE_AIR_SHARE_TOLERANCE else share
 
 
 def spring_wrench_in_world(command: Command, kinematics: PegKinematics) -> np.ndarray:
@@ -109,13 +125,22 @@ class FreeAirCalibration(NamedTuple):
         wrench_read_in_world: The reading's free-air mean as a wrench at {P} [N, N m], (6,), in {W}
             (components within three standard errors of zero set to zero).
         wrench_real_in_world: The part of it that the arm feels [N, N m], (6,): the reading's
-            wrench scaled by the share of it the springs bear out (:meth:`FreeAirCalibrator.result`);
-            taken off every later command's feed-forward. Zero where the reading is.
+            wrench scaled by the share of it the springs bear out (:meth:`FreeAirCalibrator.result`).
+            Zero where the reading is.
+        tau_real: The joint torque the arm feels [N m], (7,): ``tau_offset`` scaled by the same
+            share; cancelled on every later command by the joint feed-forward
+            :math:`\\tau_{ff} = -\\hat\\tau_{real}` (:meth:`compensated`). A Cartesian feed-forward
+            would cancel only its part :math:`J^T \\hat F_{real}` at the free-air posture: the
+            wrench a constant joint torque makes at {P} changes with the posture, and its part in
+            the null space of J is no wrench at all (a 1.5 N m offset left 0.05 N m about {P} once the
+            posture had moved: about 3 deg of tilt at the tilt search's 1 N m/rad, ten times
+            its threshold).
     """
 
     tau_offset: np.ndarray
     wrench_read_in_world: np.ndarray
     wrench_real_in_world: np.ndarray
+    tau_real: np.ndarray
 
     @property
     def active(self) -> bool:
@@ -133,9 +158,13 @@ class FreeAirCalibration(NamedTuple):
         tau_ext.setflags(write=False)
         return observation._replace(tau_ext=tau_ext)
 
-    def compensated(self, command: Command, rotation_peg_to_world: np.ndarray) -> Command:
-        """``command`` with the real free-air wrench taken off its feed-forward (:func:`tared`)."""
-        return tared(command, self.wrench_real_in_world, rotation_peg_to_world)
+    def compensated(self, command: Command) -> Command:
+        """``command`` with the real free-air joint torque cancelled by its joint feed-forward.
+
+        .. math:: \\tau_{ff}' = \\tau_{ff} - \\hat\\tau_{real}
+        """
+        torque_ff = -self.tau_real if command.torque_ff is None else command.torque_ff - self.tau_real
+        return dataclasses.replace(command, torque_ff=torque_ff)
 
 
 class FreeAirCalibrator:
@@ -145,21 +174,39 @@ class FreeAirCalibrator:
     descent speed that the set point's twist feeds forward, the spring balances whatever else
     acts, :math:`F = -K (x_d - x)`): over one tick the set point is held while {P} moves at
     :math:`v_d`, so the spring's mean over the tick is its value at the tick less
-    :math:`K v_d \\Delta t / 2`,
+    :math:`K v_d \\Delta t / 2`. The translational spring is clipped
+    (``max_position_error``: at most 10 N at the default gains), and what a larger force asks
+    beyond it the translational damper bears, the arm lagging the set point at a steady speed
+    :math:`v - v_d`; so its force enters the balance too (the rotational spring is not clipped,
+    and its damper, which the law caps under a delay, bears nothing at a steady descent):
 
     .. math::
 
-        \\hat F_{s} = -\\frac{1}{n}\\sum_k \\left[ F_{spring,k} - K v_d \\frac{\\Delta t}{2} \\right],
+        \\hat F_{s} = -\\frac{1}{n}\\sum_k \\left[ F_{spring,k} - K v_d \\frac{\\Delta t}{2}
+            + D_t (v_d - v_k) \\right],
         \\qquad \\hat\\tau_{off} = \\frac{1}{n}\\sum_k \\tau_{ext,k},
-        \\qquad \\hat F_{real} = \\mathrm{clip}\\!\\left(\\frac{\\hat F_s \\cdot \\hat F_{read}}
-            {\\hat F_{read} \\cdot \\hat F_{read}}, 0, 1\\right) \\hat F_{read}
+        \\qquad s = \\sigma\\!\\left(\\frac{\\hat F_s \\cdot \\hat F_{read}}
+            {\\hat F_{read} \\cdot \\hat F_{read}}\\right),
+        \\qquad \\hat F_{real} = s\\,\\hat F_{read}, \\quad \\hat\\tau_{real} = s\\,\\hat\\tau_{off}
 
     The springs say whether, and how much of, the read wrench :math:`\\hat F_{read}` the arm
-    feels (the least-squares share of it they bear out, force and moment components alike); its
-    size and direction come from the reading, which the springs would misstate: the joints'
+    feels (the least-squares share s of it they bear out, force and moment components alike); the
+    joint torque felt is the reading's joint-space mean scaled by the same share (the springs see
+    only its Cartesian part; its null-space part, which the slow posture spring holds, is taken
+    to be felt as much). Its size and direction come from the reading, which the springs would misstate: the joints'
     static friction holds the arm short of the spring's balance, and a delayed reading lags the
     set point (under the realistic preset the springs read 17 % more than the reading's 1.3 N,
     and the search misjudged its pushes).
+
+    :math:`\\sigma` clips the least-squares share to [0, 1] and snaps it to 1 within
+    :data:`FREE_AIR_SHARE_TOLERANCE` of 1 and to 0 within it of 0 (:func:`snapped_share`). The
+    springs' balance misstates a share of 1 by a little (0.1 % at a 3 N m offset in the ideal
+    world, the clipped spring's lag and the posture still settling; 1.3 % under the realistic
+    preset), while the tilt search, pushing with 1 N m/rad about the tool's x and y, reads a tilt
+    from 0.005 N m about {P}: 0.06 % of a 3 N m offset's moment there. The worlds modelled feel an
+    offset wholly (a link-side sensor's, on which the torque loop closes; a wrong model's gravity,
+    which the law's gravity term gets wrong as the observer does) or not at all (the reading's
+    alone); a share between is kept as measured.
 
     Reference: N. Hogan, "Impedance control: an approach to manipulation", ASME J. Dyn. Syst.
     Meas. Control 107, 1985 (the spring's balance). Zeroing a force or torque sensor's offset in
@@ -187,8 +234,13 @@ class FreeAirCalibrator:
     ) -> None:
         """One free-air tick: the reading, its wrench at {P}, and the set point it is held to."""
         twist = command.twist_d_in_world
+        gains = command.gains
         spring = spring_wrench_in_world(command, kinematics)
-        drift = np.concatenate([np.asarray(command.gains.stiffness_translation) * twist[:3], np.zeros(3)])
+        # the translational damper carries what the clipped spring cannot (its force is at most
+        # K times max_position_error): balanced at a steady lag behind the set point
+        damper = np.asarray(gains.damping_translation) * (twist[:3] - kinematics.twist_peg_in_world[:3])
+        spring[:3] += damper
+        drift = np.concatenate([np.asarray(gains.stiffness_translation) * twist[:3], np.zeros(3)])
         self.times.append(observation.time)
         self.tau_ext.append(observation.tau_ext)
         self.wrenches_read.append(wrench_read_in_world)
@@ -201,13 +253,12 @@ class FreeAirCalibrator:
         wrench_read = significant_mean(self.wrenches_read[-n:])
         if tau_offset is None or wrench_read is None:
             return None
-        real = np.zeros(6)
+        share = 0.0
         read_squared = float(wrench_read @ wrench_read)
         if np.any(tau_offset != 0.0) and len(self.times) > 1 and read_squared > 0.0:
             step = float(np.mean(np.diff(self.times[-n:])))
             samples = [s[:6] - 0.5 * step * s[6:] for s in self._springs[-n:]]
             spring = significant_mean(samples)
             if spring is not None:
-                share = float(np.clip(-spring @ wrench_read / read_squared, 0.0, 1.0))
-                real = share * wrench_read
-        return FreeAirCalibration(tau_offset, wrench_read, real)
+                share = snapped_share(-spring @ wrench_read / read_squared)
+        return FreeAirCalibration(tau_offset, wrench_read, share * wrench_read, share * tau_offset)

@@ -216,15 +216,15 @@ class InsertionFsm:
         """Advance the FSM at one 50 Hz tick; returns the command until the next one.
 
         Once the Approach's free-air calibration is made and has found anything, every state sees
-        the calibrated reading and every command has the real free-air wrench taken off
-        (:class:`~peg_search.control.calibration.FreeAirCalibration`).
+        the calibrated reading and every command cancels the real free-air joint torque by its
+        joint feed-forward (:class:`~peg_search.control.calibration.FreeAirCalibration`).
         """
         kin = self.dynamics.peg_kinematics(observation.q, observation.dq)
         calibration = self.calibration
         if calibration is None or not calibration.active:
             return self._tick(observation, kin)
         command = self._tick(calibration.calibrated(observation), kin)
-        return calibration.compensated(command, kin.rotation_peg_to_world)
+        return calibration.compensated(command)
 
     def _tick(self, observation: Observation, kin: PegKinematics) -> Command:
         time = observation.time

@@ -121,6 +121,9 @@ class Command:
         wrench_ff_in_world: F, feed-forward wrench (force [N], moment [N m]) in {W}, applied at {a}.
         point_ff_in_peg: Origin of {a} in {P} [m] (a point on the rim for the tilt primitives).
         q_null: q_0, the posture the null-space term pulls to [rad]; None keeps the law's default.
+        torque_ff: tau_ff, a joint torque added to the law's before saturation [N m], shape (7,);
+            None adds none. The free-air calibration sets it to cancel a constant joint torque the
+            arm feels (:meth:`~peg_search.control.calibration.FreeAirCalibration.compensated`).
     """
 
     position_d_in_world: np.ndarray
@@ -130,11 +133,14 @@ class Command:
     wrench_ff_in_world: np.ndarray = field(default_factory=lambda: np.zeros(6))
     point_ff_in_peg: np.ndarray = field(default_factory=lambda: np.zeros(3))
     q_null: np.ndarray | None = None
+    torque_ff: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         shapes: tuple[tuple[str, tuple[int, ...]], ...] = _COMMAND_SHAPES
         if self.q_null is not None:
             shapes = (*shapes, ("q_null", (7,)))
+        if self.torque_ff is not None:
+            shapes = (*shapes, ("torque_ff", (7,)))
         _frozen_arrays(self, shapes)
 
 
@@ -172,6 +178,10 @@ def euler_rate_matrix(rpy: np.ndarray) -> np.ndarray:
     cp, sp, cy, sy = np.cos(pitch), np.sin(pitch), np.cos(yaw), np.sin(yaw)
     return np.array([[cy * cp, -sy, 0.0], [sy * cp, cy, 0.0], [-sp, 0.0, 1.0]])
 
+
+#: The joint feed-forward of a command that sets none [N m].
+_NO_TORQUE_FF = np.zeros(7)
+_NO_TORQUE_FF.setflags(write=False)
 
 #: The law's step: it runs at 1 kHz [s].
 _STEP = 1e-3
@@ -232,6 +242,7 @@ class ImpedanceController:
         \\tau = g(q) + C(q,\\dot q)\\dot q + J_a^T(q) F
             + J_P^T(q)\\left[A^{-T}(\\varphi) K_p (x_d - x_p) + K_d (v_d - v_p)\\right]
             + (I - J_P^\\dagger J_P)\\left[K_p^{null}(q_0 - q) - K_d^{null}\\dot q\\right]
+            + \\tau_{ff}
 
     with :math:`x_p = ({}^W p^P, \\varphi_p)`, :math:`\\varphi` the roll-pitch-yaw angles of {P} in
     {W}, :math:`A(\\varphi) = \\mathrm{diag}(I, T(\\varphi))` (:func:`euler_rate_matrix`), the angle
@@ -242,6 +253,15 @@ class ImpedanceController:
     torque is saturated at the joint limits. The position error is clipped to
     ``max_position_error`` (a saturated spring, as in common iiwa and Franka impedance
     controllers), so a large step of x_d does not slam the arm; errors in contact are far smaller. :math:`J_P^\\dagger = J_P^T (J_P J_P^T)^{-1}`.
+
+    The joint feed-forward :math:`\\tau_{ff}` (the command's ``torque_ff``, zero unless set; not in
+    the paper) cancels a constant joint torque :math:`\\hat\\tau_d` that the free-air calibration
+    found the arm to feel, :math:`\\tau_{ff} = -\\hat\\tau_d`, in joint space as the gravity term
+    cancels g(q), so that it is cancelled at every posture (a Cartesian feed-forward
+    :math:`J^T F` cancels it only where :math:`F = J^{\\dagger T}\\hat\\tau_d` was computed, and
+    leaves its null-space part): a known joint torque disturbance compensated by feed-forward, as
+    the Cartesian impedance law of torque-controlled arms compensates gravity (C. Ott, "Cartesian
+    Impedance Control of Redundant and Flexible-Joint Robots", Springer STAR 49, 2008).
 
     With a known loop latency (``latency`` > 0) every damping gain is capped by
     :func:`latency_damping_caps` at the posture q_0, so that the delayed loop does not ring, and
@@ -330,7 +350,8 @@ class ImpedanceController:
         self._params = pack_params(
             command.position_d_in_world, command.twist_d_in_world, command.rpy_d,
             command.wrench_ff_in_world, command.point_ff_in_peg,
-            self.q_null if command.q_null is None else command.q_null, self._gains_block,
+            self.q_null if command.q_null is None else command.q_null,
+            _NO_TORQUE_FF if command.torque_ff is None else command.torque_ff, self._gains_block,
         )  # fmt: skip
 
     def write_torque(self, q: np.ndarray, dq: np.ndarray, out: np.ndarray) -> None:
