@@ -326,7 +326,7 @@ def test_a_rotation_about_no_line_is_weighed_as_either(monkeypatch):
         push.tilted, push.position_reference = True, np.array([0.6, 0.0, 0.2])
         push.peak = math.radians(peak_deg)
         line = TiltLine(0.0, a, 0.01, offset_std, 0.005, 10)
-        monkeypatch.setattr(strategy, "_fit", lambda _push, line=line: line)
+        monkeypatch.setattr(push, "fit", lambda line=line: line)
         strategy._end_push(push, 1.0, np.array([R_PEG, 0.0, 0.0]))
         observation = strategy.belief.observations[-1]  # type: ignore[union-attr]
         assert isinstance(observation, PushObservation) and observation.tilted
@@ -410,7 +410,7 @@ def test_a_line_square_to_the_pushed_radius_near_the_rim_is_a_pivot(
     push.tilted, push.position_reference = True, np.array([0.6, 0.0, 0.2])
     normal = math.radians(normal_deg)
     line = TiltLine(normal, R_PEG * math.cos(normal) - inside_mm * 1e-3, 0.005, 5e-5, 0.01, 10)
-    monkeypatch.setattr(strategy, "_fit", lambda _push: line)
+    monkeypatch.setattr(push, "fit", lambda: line)
     strategy._end_push(push, 1.0, np.array([R_PEG, 0.0, 0.0]))
     observation = strategy.belief.observations[-1]  # type: ignore[union-attr]
     assert isinstance(observation, PushObservation) and observation.tilted is tilted
@@ -463,7 +463,7 @@ def test_a_small_tilt_with_a_good_line_is_not_pushed_harder(monkeypatch):
 
     def record(self, push, time, rim):
         if push.tilted and push.boosted is not None:
-            seen.append((push.boosted, self._fit(push).offset_std))
+            seen.append((push.boosted, push.fit().offset_std))
         end_push(self, push, time, rim)
 
     monkeypatch.setattr(BeliefSearch, "_end_push", record)

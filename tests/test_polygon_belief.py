@@ -10,12 +10,16 @@ import numpy as np
 import pytest
 from scipy.spatial import ConvexHull
 
+from peg_search.control.fsm import PRESS_GAINS
+from peg_search.control.impedance import PEG_DOWN_RPY
 from peg_search.experiment.sweep import SweepConfig
 from peg_search.experiment.trial import TrialConfig, run_trial
 from peg_search.shapes import footprint
 from peg_search.sim.config import SceneConfig
-from peg_search.strategies import BeliefConfig
+from peg_search.strategies import BeliefConfig, SearchContext
 from peg_search.strategies.belief_model import TiltLine
+from peg_search.strategies.footprint_model import footprint_model
+from peg_search.strategies.polygon_footprint import PolygonFootprint
 from peg_search.strategies.polygon_model import (
     BoxMoveObservation,
     FootprintBelief,
@@ -26,6 +30,7 @@ from peg_search.strategies.polygon_model import (
     partial_overlap,
     support_chord,
 )
+from peg_search.strategies.round_footprint import RoundFootprint
 
 SHAPES = {"square": (0.020, 0.020), "rect": (0.020, 0.030)}
 CLEARANCE = 0.001
@@ -183,3 +188,30 @@ def test_simulated_tilt_line_lies_where_the_polygon_model_predicts(dr_mm, theta_
     angle_error = math.remainder(line.normal_angle - math.atan2(n_hat[0, 1], n_hat[0, 0]), math.tau)
     assert abs(angle_error) < 3.0 * sigma_angle
     assert abs(line.offset - float(offset[0])) < 3.0 * sigma_offset
+
+
+def test_one_footprint_model_serves_every_shape():
+    """The strategy's shape-specific part comes from the footprints: the round peg's model without
+    them or with round ones, the polygons' with a square; each answers the same calls."""
+    position = np.array([0.6, 0.0, 0.2])
+    start = position[:2]
+    round_peg, square = footprint("round", (0.020, 0.020)), footprint("square", SHAPES["square"])
+    cases = [
+        (None, None, RoundFootprint),
+        (round_peg, round_peg.grown(CLEARANCE), RoundFootprint),
+        (square, square.grown(CLEARANCE), PolygonFootprint),
+    ]
+    for peg, hole, kind in cases:
+        context = SearchContext(position, 0.010, 0.0105, position, PEG_DOWN_RPY, 5.0, PRESS_GAINS, peg, hole)
+        model = footprint_model(context, BeliefConfig())
+        assert type(model) is kind
+        assert model.flush_seat is model.boosts is (kind is RoundFootprint)
+        belief = model.prior(start)
+        push = model.next_push(belief, start, start, tilted_here=False)
+        assert push is not None and np.linalg.norm(push.point_in_world[:2]) == pytest.approx(0.010, rel=0.5)
+        observation = model.push_observation(start, push, None, 0.0)
+        assert not observation.tilted
+        belief.update(observation)
+        belief.update(model.move_observation(np.array([start, start + np.array([0.001, 0.0])])))
+        assert model.drop_target(belief).shape == (2,) and belief.plausible(BeliefConfig().rule_out)
+        assert not model.retilt(1.0, tilted_here=False)

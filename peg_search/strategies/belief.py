@@ -8,14 +8,26 @@ partial-overlap annulus) and updates it with every observation: a rim push that 
 It chooses each push's rim angle from b (the largest probability of a tilt), moves to b's mode
 when b is concentrated enough for a drop, stops there by a rule from b, and, when no drop comes,
 pushes again where the peg now is. Phases: Probe (a push), Settle (pressing at the centre before a
-Move) and Move. The models and what was measured: ``docs/belief.md``.
+Move), Move, and Sweep (b's support, when the pushes are spent). The models and what was measured:
+``docs/belief.md``.
+
+This module is the configuration and the state machine; the rest is split by concern:
+
+- :mod:`~peg_search.strategies.footprint_model`: what depends on the footprints (b_0, the drop
+  radius, the next push, the observations), one model for the round peg
+  (:mod:`~peg_search.strategies.round_footprint`) and one for the polygons
+  (:mod:`~peg_search.strategies.polygon_footprint`), over the observation models of
+  :mod:`~peg_search.strategies.belief_model` and :mod:`~peg_search.strategies.polygon_model`;
+- :mod:`~peg_search.strategies.tilt_detector`: a push's seat, reference pose, tilt detector and fit;
+- :mod:`~peg_search.strategies.belief_move`: the Move's line and profile;
+- :mod:`~peg_search.strategies.sweep`: the sweep of b's support.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
@@ -31,29 +43,18 @@ from peg_search.strategies.base import (
     SearchContext,
     SearchStrategy,
 )
-from peg_search.strategies.belief_model import (
-    GridBelief,
-    MoveObservation,
-    PushObservation,
-    TiltLine,
-    fit_tilt_line,
-)
-from peg_search.strategies.polygon_model import (
-    BoxMoveObservation,
-    FootprintBelief,
-    PolygonPushObservation,
-    boundary_points,
-)
+from peg_search.strategies.belief_model import GridBelief, MoveObservation
+from peg_search.strategies.belief_move import Move, line_spread
+from peg_search.strategies.footprint_model import PushResult, RimPoint, footprint_model
+from peg_search.strategies.polygon_model import BoxMoveObservation
 from peg_search.strategies.sweep import SweepPath
-from peg_search.strategies.tilt import tilt_angle
+from peg_search.strategies.tilt_detector import Push
 from peg_search.validation import bounded, validate
 
 __all__ = ["MOVE", "PROBE", "SETTLE", "SWEEP", "BeliefConfig", "BeliefSearch"]
 
 #: The firmest push [N]: twice the boost's 100 N, which the realistic preset's friction needed.
 MAX_PUSH_FORCE = 200.0
-#: FSM ticks over which the seat's face must have stopped turning (0.2 s at 50 Hz) [-].
-_STILL_TICKS = 10
 
 PROBE, SETTLE, MOVE, SWEEP = "Probe", "Settle", "Move", "Sweep"
 
@@ -248,59 +249,13 @@ class BeliefConfig:
         return force
 
 
-@dataclass
-class _Push:
-    """The push in progress."""
-
-    angle: float
-    t_start: float
-    point_in_world: np.ndarray | None = None
-    seat_start: float | None = None  # when a seat that went on began (t_start moves with it)
-    positions_seat: list[np.ndarray] = field(default_factory=list)
-    rotations_seat: list[np.ndarray] = field(default_factory=list)
-    position_reference: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    rotation_reference: np.ndarray = field(default_factory=lambda: np.eye(3))
-    referenced: bool = False
-    position_noise: float = 0.0
-    positions: list[np.ndarray] = field(default_factory=list)
-    rotations: list[np.ndarray] = field(default_factory=list)
-    filtered: float = 0.0
-    peak: float = 0.0  # the largest filtered tilt with the rim point going down [rad]
-    on: bool = False
-    on_since: float = math.inf
-    t_release: float | None = None
-    tilted: bool = False
-    line: TiltLine | None = None
-    boosted: bool | None = None  # whether the extra hold pushes at boost_force; None: not decided
-
-
-@dataclass
-class _Move:
-    """The Move in progress: a line from ``start`` through b's mode to the stop."""
-
-    t_start: float
-    start_xy: np.ndarray
-    direction: np.ndarray
-    stop: float
-    command_end: float
-    duration: float
-    path: list[np.ndarray] = field(default_factory=list)
-    t_stopped: float | None = None
-    held_xy: np.ndarray | None = None
-
-
-def _mean_rotation(rotations: list[np.ndarray]) -> np.ndarray:
-    """The rotation nearest the mean of rotation matrices (chordal mean)."""
-    u, _, vt = np.linalg.svd(np.mean(rotations, axis=0))
-    rotation = u @ vt
-    if np.linalg.det(rotation) < 0.0:
-        u[:, -1] = -u[:, -1]
-        rotation = u @ vt
-    return np.asarray(rotation)
-
-
 class BeliefSearch(SearchStrategy):
     """Probe, Settle and Move on a belief that keeps every observation (``docs/belief.md``).
+
+    What depends on the footprints goes through the approach's
+    :class:`~peg_search.strategies.footprint_model.FootprintModel`; a push's seat, reference and
+    tilt detector are :class:`~peg_search.strategies.tilt_detector.Push`'s, a Move's profile
+    :class:`~peg_search.strategies.belief_move.Move`'s.
 
     Args:
         config: Parameters of the pushes, the models and the Move.
@@ -325,24 +280,14 @@ class BeliefSearch(SearchStrategy):
         self.attempts += 1
         centre = context.position_start_in_world[:2].copy()
         keep = c.keep_belief and self.belief is not None and self.belief.plausible(c.rule_out)
-        peg, hole = context.peg_footprint, context.hole_footprint
-        self._polygon = peg is not None and hole is not None and peg.shape != "round"
+        self._model = footprint_model(context, c)
         if not keep:
-            self.belief = self._prior(centre)
+            self.belief = self._model.prior(centre)
             self._start_xy = centre
         self._peg_centre = centre
         self._plate = context  # the context with the orientation of the plate's face, once seen
-        if peg is not None and hole is not None and self._polygon:
-            # The aligned peg drops once its centre is within half the clearance on each axis; a
-            # peg turned by psi against the hole is wider by a_x (cos psi - 1) + a_y sin psi.
-            (ax, ay), (bx, by) = peg.half_size_xy, hole.half_size_xy
-            cos, sin = math.cos(c.yaw_std), math.sin(c.yaw_std)
-            half_clearance = min(bx - ax * cos - ay * sin, by - ay * cos - ax * sin)
-            self._drop_radius = c.drop_fraction * half_clearance
-        else:
-            self._drop_radius = c.drop_fraction * (context.hole_radius - context.peg_radius)
-        self._push: _Push | None = None
-        self._move: _Move | None = None
+        self._push: Push | None = None
+        self._move: Move | None = None
         self._settle_until: float | None = None
         self._target: np.ndarray | None = None  # where a Move back to the start goes, else None
         self._probes = 0
@@ -352,7 +297,7 @@ class BeliefSearch(SearchStrategy):
         self._sweep_start = 0.0
         self._sweep_reason = ""
         self._mode = None
-        self._tilted_here = False
+        self._tilted_here = False  # whether a push from where the peg is tilted since its last Move
         gains = context.press_gains
         self._tilt_gains = dataclasses.replace(
             gains,
@@ -363,24 +308,13 @@ class BeliefSearch(SearchStrategy):
                 gains.damping_rotation_in_tool[2],
             ),
         )
-        # A polygon's centre may lie off its support region (a strip along one edge), where a
-        # compliant seat tips it into the hole: the flush seat is the round peg's only.
-        self._flush = c.flush_seat and not self._polygon
+        self._flush = c.flush_seat and self._model.flush_seat
         self._seat_force = max(context.press_force, c.seat_force) if self._flush else context.press_force
         self._seat_gains = dataclasses.replace(
             self._tilt_gains,
             damping_rotation_in_tool=(c.seat_damping, c.seat_damping, gains.damping_rotation_in_tool[2]),
         )
         self._decide(0.0)
-
-    def _prior(self, centre: np.ndarray) -> GridBelief:
-        """b_0 about ``centre``: uniform over where the peg overlaps the hole partly."""
-        c, ctx = self.config, self.context
-        peg, hole = ctx.peg_footprint, ctx.hole_footprint
-        if peg is not None and hole is not None and self._polygon:
-            return FootprintBelief.over(centre, peg, hole, c.grid_step, c.refine_step)
-        radii = (ctx.hole_radius - ctx.peg_radius, ctx.hole_radius + ctx.peg_radius)
-        return GridBelief(centre, *radii, c.grid_step, c.refine_step)
 
     def estimate(self) -> np.ndarray | None:
         """e_hat: b's mode relative to the first search start [m], once anything was observed."""
@@ -432,7 +366,7 @@ class BeliefSearch(SearchStrategy):
 
     def _decide(self, time: float) -> None:
         """The next action from b: Move when b is concentrated, else push where a tilt is likeliest."""
-        c, ctx, belief = self.config, self.context, self.belief
+        c, belief = self.config, self.belief
         assert belief is not None
         if not belief.plausible(c.rule_out):
             self._give_up(
@@ -441,40 +375,22 @@ class BeliefSearch(SearchStrategy):
                 emptied=True,
             )
             return
-        if isinstance(belief, FootprintBelief):
-            self._mode = belief.drop_target(self._drop_radius)
-        else:
-            self._mode = belief.mode()
+        self._mode = self._model.drop_target(belief)
         if belief.observations:
             p_drop = self._drop_probability()
-            # A polygonal peg tilts about the same chord wherever it is pushed: after a tilt from
-            # here, another one refits that line, so a likely enough Move is worth more.
-            retilt = self._tilted_here and p_drop >= c.retilt_confidence
-            if p_drop >= c.move_confidence or retilt:
+            if p_drop >= c.move_confidence or self._model.retilt(p_drop, self._tilted_here):
                 self._settle_until = time + c.settle_time
                 return
         if self._probes >= c.max_probes:
             self._give_up(f"no drop after {self._probes} pushes on this approach", time)
             return
-        if isinstance(belief, FootprintBelief):
-            self._probes += 1
-            self._push = self._polygon_push(belief, time)
+        rim = self._model.next_push(belief, self._peg_centre, self._start_xy, self._tilted_here)
+        if rim is None:  # back to the search start first
+            self._target = self._start_xy.copy()
+            self._settle_until = time + c.settle_time
             return
-        angles = c.first_angle + 2.0 * math.pi * np.arange(c.n_angles) / c.n_angles
-        if not belief.observations:  # b_0 is uniform in direction: every angle is as good
-            self._probes += 1
-            self._push = _Push(float(angles[0]), time)
-            return
-        terms = (angles, ctx.peg_radius, ctx.hole_radius, c.tilt_margin, c.tilt_width, c.lapse)
-        p_tilt = belief.tilt_probabilities(self._peg_centre, *terms)
-        if c.reposition_gain < 1.0 and float(np.linalg.norm(self._peg_centre - self._start_xy)) > belief.step:
-            p_start = belief.tilt_probabilities(self._start_xy, *terms)
-            if float(p_start.max()) >= float(p_tilt.max()) + c.reposition_gain:
-                self._target = self._start_xy.copy()
-                self._settle_until = time + c.settle_time
-                return
         self._probes += 1
-        self._push = _Push(float(angles[int(np.argmax(p_tilt))]), time)
+        self._push = Push(rim.angle, time, rim.point_in_world)
 
     def _give_up(self, reason: str, time: float, emptied: bool = False) -> None:
         """Push harder, sweep b's support from where the peg is (``sweep_speed``), or fail with ``reason``.
@@ -496,7 +412,7 @@ class BeliefSearch(SearchStrategy):
         ):
             force = min(c.force * first.boost_force / first.force, MAX_PUSH_FORCE)
             self.config = dataclasses.replace(c, force=force)
-            self.belief, self._probes = self._prior(self._start_xy), 0
+            self.belief, self._probes = self._model.prior(self._start_xy), 0
             self._decide(time)
             return
         if c.sweep_speed <= 0.0:
@@ -520,80 +436,24 @@ class BeliefSearch(SearchStrategy):
             return SearchAction(SWEEP, command, reason)
         return SearchAction(SWEEP, command)
 
-    def _polygon_push(self, belief: FootprintBelief, time: float) -> _Push:
-        """The next push at a boundary point (a vertex or one of ``n_angles`` along the edges).
-
-        Before a tilt from here: the point likeliest to tilt, P(o_t | b, q). After one, a tilt
-        anywhere would refit the same chord, so the point whose outcome is least certain, the
-        largest binary entropy :math:`H(P(o_t \\mid b, q))`: it tells on which side of q the
-        chord lies.
-        """
-        c = self.config
-        points = boundary_points(
-            belief.peg_footprint.vertices_xy, c.n_angles, c.first_angle / (2.0 * math.pi)
-        )
-        w, p, _ = belief.push_tilt_probabilities(
-            self._peg_centre, points, c.tilt_margin, c.tilt_width, c.lapse
-        )
-        p_tilt = np.clip(w @ p, 1e-12, 1.0 - 1e-12)
-        if self._tilted_here:
-            score = -(p_tilt * np.log(p_tilt) + (1.0 - p_tilt) * np.log(1.0 - p_tilt))
-        else:
-            score = p_tilt
-        q = points[int(np.argmax(score))]
-        return _Push(math.atan2(q[1], q[0]), time, np.array([q[0], q[1], 0.0]))
-
     def _line_spread(self, start_xy: np.ndarray) -> tuple[np.ndarray, float, float]:
-        """The Move's line from ``start_xy`` through b's mode, and b along it.
-
-        Returns:
-            The line's unit direction; b's standard deviation along it, within the drop radius of
-            the line [m]; b's mass on the path to the stop, within the drop radius of the segment
-            from the start to the mode plus ``stop_sigmas`` deviations [-].
-        """
-        c, belief, mode = self.config, self.belief, self._mode
-        assert belief is not None and mode is not None
-        offset = mode - start_xy
-        length = float(np.linalg.norm(offset))
-        direction = offset / length if length > 1e-9 else np.array([1.0, 0.0])
-        rel = belief.points_xy_in_world - mode
-        along = rel @ direction
-        across = np.abs(rel @ np.array([-direction[1], direction[0]]))
-        tube = across <= self._drop_radius + 0.5 * belief.step
-        w = belief.weights()
-        wt = w[tube] / max(float(w[tube].sum()), 1e-300)
-        spread = math.sqrt(max(float(wt @ along[tube] ** 2), 0.0))
-        beyond = c.stop_sigmas * spread
-        on_path = tube & (along >= -length) & (along <= beyond + 0.5 * belief.step)
-        return direction, spread, float(w[on_path].sum())
+        """The Move's line from ``start_xy`` through b's mode, and b along it (:func:`line_spread`)."""
+        assert self.belief is not None and self._mode is not None
+        return line_spread(
+            self.belief, self._mode, start_xy, self._model.drop_radius, self.config.stop_sigmas
+        )
 
     def _drop_probability(self) -> float:
         """P(o_i) of a Move from the peg's centre through b's mode to the stop [-]."""
         assert self.belief is not None and self._mode is not None
-        fine = self.belief.mass_within(self._mode, self._drop_radius)
+        fine = self.belief.mass_within(self._mode, self._model.drop_radius)
         return max(fine, self._line_spread(self._peg_centre)[2])
 
-    def _observe(
-        self,
-        observation: PushObservation | PolygonPushObservation | MoveObservation | BoxMoveObservation,
-        time: float,
-    ) -> None:
+    def _observe(self, observation: PushResult | MoveObservation | BoxMoveObservation, time: float) -> None:
+        """Bayes' rule with ``observation``, then the next action."""
         assert self.belief is not None
         self.belief.update(observation)
-        if isinstance(observation, PushObservation | PolygonPushObservation):
-            self._tilts += observation.tilted
-        if isinstance(observation, PolygonPushObservation):
-            self._tilted_here = self._tilted_here or observation.tilted
-        elif isinstance(observation, BoxMoveObservation):
-            self._tilted_here = False
         self._decide(time)
-        if (
-            isinstance(observation, PushObservation | PolygonPushObservation)
-            and observation.tilted
-            and self._push is not None
-        ):
-            # After a tilt the peg needs time to sit flat again before the next reference pose.
-            self._push.t_start += self.config.settle_time
 
     # --- a push (Probe) -------------------------------------------------------------------------
 
@@ -602,20 +462,12 @@ class BeliefSearch(SearchStrategy):
         push = self._push
         assert push is not None
         t = time - push.t_start - c.seat_time
-        seat_start = push.t_start if push.seat_start is None else push.seat_start
-        if t >= 0.0 and not push.referenced and self._flush and time - seat_start < c.seat_max_time:
+        if t >= 0.0 and not push.referenced and self._flush and push.seat_goes_on(time, c):
             # The seat goes on while the face still turns (settling flush on a plate that is not
-            # level), up to seat_max_time from its start: the push starts from a face at rest.
-            recent = push.rotations_seat[-_STILL_TICKS:]
-            if len(recent) < _STILL_TICKS or max(tilt_angle(r, recent[-1]) for r in recent) > c.seat_still:
-                push.seat_start = seat_start
-                push.t_start = time - c.seat_time - 1e-9
-                t = -1e-9
-                del push.positions_seat[:-_STILL_TICKS], push.rotations_seat[:-_STILL_TICKS]
+            # level): the push starts from a face at rest.
+            t = push.restart_seat(time, c.seat_time)
         if t < 0.0:
-            if t >= -0.5 * c.seat_time or not push.positions_seat:
-                push.positions_seat.append(kin.position_peg_in_world.copy())
-                push.rotations_seat.append(kin.rotation_peg_to_world.copy())
+            push.record_seat(kin, t, c.seat_time)
             seat = self._plate.press_at(self._peg_centre)
             if self._flush:  # compliant roll and pitch: the face settles flush on the plate
                 seat = dataclasses.replace(
@@ -625,29 +477,12 @@ class BeliefSearch(SearchStrategy):
                 )
             return SearchAction(PROBE, seat)
         if not push.referenced:
-            push.position_reference = np.mean(push.positions_seat, axis=0)
-            push.rotation_reference = _mean_rotation(push.rotations_seat)
-            push.referenced = True
+            push.take_reference()
             if self._flush:  # the face lies flush: hold the plate's orientation from now on
                 self._plate = self._plate._replace(rpy_d=rpy_of(push.rotation_reference))
-            if len(push.positions_seat) > 3:
-                # White noise from second differences (variance 6 sigma^2): blind to smooth motion.
-                curvature = np.diff(np.array(push.positions_seat), n=2, axis=0)
-                push.position_noise = float(np.sqrt(np.mean(curvature**2) / 6.0))
-        if push.point_in_world is None:
-            rim_in_world = ctx.peg_radius * np.array([math.cos(push.angle), math.sin(push.angle), 0.0])
-        else:
-            rim_in_world = push.point_in_world
+        rim_in_world = push.point_in_world
         if push.t_release is None:
-            self._detect(push, t, kin, rim_in_world)
-            if push.tilted and push.filtered >= c.release_tilt and push.line is None:
-                push.line = self._fit(push)
-            if push.line is not None and len(push.positions) > push.line.n_poses + 4:
-                push.line = self._fit(push)  # refit every fifth tick
-            enough = push.line is not None and push.line.offset_std <= c.fit_offset_target
-            done = t >= c.ramp_time + c.hold_time + (c.extra_hold_time if push.tilted else 0.0)
-            if enough or done:
-                push.t_release = t
+            push.watch(t, kin, c)
         if push.t_release is None:
             release = -1.0
         else:
@@ -662,12 +497,12 @@ class BeliefSearch(SearchStrategy):
             and push.tilted
             and push.t_release is None
             and t >= c.ramp_time + c.hold_time
-            and not self._polygon
+            and self._model.boosts
         ):
-            # A tilt still small and poorly fitted when the hold ends (round pegs, where it was
-            # measured): pushed harder. A small one with a good line is the contact giving under
-            # the push, which more force would only deepen.
-            push.boosted = push.peak < c.grown_tilt and self._fit(push).offset_std > c.fit_offset_target
+            # A tilt still small and poorly fitted when the hold ends: pushed harder. A small one
+            # with a good line is the contact giving under the push, which more force would only
+            # deepen.
+            push.boosted = push.peak < c.grown_tilt and push.fit().offset_std > c.fit_offset_target
         boosted = bool(push.boosted)
         peak = c.rim_force(push.t_release or 0.0, boosted)
         rim_force = peak * (1.0 - release) if releasing else c.rim_force(t, boosted)
@@ -691,87 +526,20 @@ class BeliefSearch(SearchStrategy):
             ),
         )
 
-    def _detect(self, push: _Push, t: float, kin: PegKinematics, rim_in_world: np.ndarray) -> None:
-        """Filter the tilt, switch the detector with hysteresis, collect the poses for the fit."""
-        c = self.config
-        angle = tilt_angle(push.rotation_reference, kin.rotation_peg_to_world)
-        alpha = 1.0 if c.tilt_filter <= 0.0 else 1.0 - math.exp(-0.02 / c.tilt_filter)
-        push.filtered += alpha * (angle - push.filtered)
-        # The rim point must go down: the rotation carries it below the reference (a tilt towards it).
-        delta = kin.rotation_peg_to_world @ push.rotation_reference.T
-        rim_down = (delta @ rim_in_world)[2] < rim_in_world[2] - 0.5 * math.sin(c.tilt_threshold) * (
-            np.linalg.norm(rim_in_world)
-        )
-        if rim_down:
-            push.peak = max(push.peak, push.filtered)
-        if angle >= c.fit_min_tilt and rim_down:
-            push.positions.append(kin.position_peg_in_world.copy())
-            push.rotations.append(kin.rotation_peg_to_world.copy())
-        if not push.on and push.filtered >= c.tilt_threshold and rim_down:
-            push.on, push.on_since = True, t
-        elif push.on and (push.filtered < c.tilt_release or not rim_down):
-            push.on, push.on_since = False, math.inf
-        push.tilted = push.tilted or (
-            push.on and t - push.on_since >= c.confirm_time and len(push.positions) >= 4
-        )
-
-    def _fit(self, push: _Push) -> TiltLine:
-        """o_t from the push's tilted poses.
-
-        The rotation between tilted poses, from the first: blind to a reference taken while the arm
-        still moved.
-        """
-        return fit_tilt_line(
-            push.position_reference[:2],
-            push.positions[0],
-            push.rotations[0],
-            np.array(push.positions[1:]),
-            np.array(push.rotations[1:]),
-            push.position_noise,
-        )
-
-    def _end_push(self, push: _Push, time: float, rim_in_world: np.ndarray) -> None:
-        c, ctx = self.config, self.context
+    def _end_push(self, push: Push, time: float, rim_in_world: np.ndarray) -> None:
+        """The push's observation from its fitted line (the footprint model's), then the next action."""
         self._push = None
         centre = push.position_reference[:2].copy()
-        line = self._fit(push) if push.tilted else None
-        flat_weight = 0.0
-        if line is not None:
-            normal = np.array([math.cos(line.normal_angle), math.sin(line.normal_angle)])
-            inside = float(rim_in_world[:2] @ normal) - line.offset  # how far inside the rim point
-            pivot = inside <= 0.5 * c.tilt_margin
-            if not self._polygon:  # measured on the round peg (docs/belief.md); polygons keep the above
-                square = abs(math.remainder(line.normal_angle - push.angle, 2.0 * math.pi)) <= c.pivot_angle
-                pivot = pivot or (square and inside <= c.tilt_margin)
-                # A small rotation about a poorly fitted line may be the face settling, or the
-                # joints' friction giving way, as well as a small tilt into the hole: both.
-                if not pivot and line.offset_std > c.max_offset_std and push.peak < c.grown_tilt:
-                    flat_weight = c.unfounded_weight
-            if pivot:
-                # A line through (or beyond) the pushed rim point is no chord: the peg pivoted
-                # about the point it was pushed at (the face settling, not a tilt into the hole),
-                # and so is one square to the pushed radius within the margin s_0 of the point.
-                # The point is supported: o_s.
-                line = None
-        terms = (
-            c.tilt_margin,
-            c.tilt_width,
-            c.lapse,
-            c.angle_floor,
-            c.offset_floor,
-            c.offset_bias,
-            c.outlier,
+        line = push.fit() if push.tilted else None
+        observation = self._model.push_observation(
+            centre, RimPoint(push.angle, rim_in_world), line, push.peak
         )
-        observation: PushObservation | PolygonPushObservation
-        peg, hole = ctx.peg_footprint, ctx.hole_footprint
-        if push.point_in_world is not None and peg is not None and hole is not None:
-            point = push.point_in_world[:2].copy()
-            observation = PolygonPushObservation(centre, point, line, peg, hole, *terms, c.yaw_std)
-        else:
-            observation = PushObservation(
-                centre, push.angle, line, ctx.peg_radius, ctx.hole_radius, *terms, flat_weight
-            )
+        self._tilts += observation.tilted
+        self._tilted_here = self._tilted_here or observation.tilted
         self._observe(observation, time)
+        if observation.tilted and self._push is not None:
+            # After a tilt the peg needs time to sit flat again before the next reference pose.
+            self._push.t_start += self.config.settle_time
 
     def _gains_in_release(self, progress: float) -> ImpedanceGains:
         """Roll and pitch gains back from the push's to the press's, geometrically (as tilt's)."""
@@ -781,8 +549,8 @@ class BeliefSearch(SearchStrategy):
 
     def _begin_move(self, time: float, kin: PegKinematics) -> None:
         """A line from the peg through b's mode; the stop is past the mode by b's spread along it."""
-        c, belief = self.config, self.belief
-        assert belief is not None and self._mode is not None
+        c = self.config
+        assert self._mode is not None
         start = kin.position_peg_in_world[:2].copy()
         if self._target is not None:  # back to the search start: a straight line to it
             offset = self._target - start
@@ -792,36 +560,20 @@ class BeliefSearch(SearchStrategy):
         else:
             direction, spread, _ = self._line_spread(start)
             stop = float((self._mode - start) @ direction) + c.stop_sigmas * spread
-        command_end = stop + c.lead
-        duration = max(1.875 * command_end / c.move_speed, math.sqrt(5.7735 * command_end / c.move_accel))
-        self._move = _Move(time, start, direction, stop, command_end, duration)
+        self._move = Move.along(time, start, direction, stop, c.lead, c.move_speed, c.move_accel)
 
     def _moving(self, time: float, kin: PegKinematics) -> SearchAction:
-        c = self.config
         move = self._move
         assert move is not None
         xy = kin.position_peg_in_world[:2]
-        move.path.append(xy.copy())
-        travelled = float((xy - move.start_xy) @ move.direction)
-        if move.t_stopped is None and (travelled >= move.stop or time - move.t_start >= move.duration):
-            move.t_stopped = time
-            move.held_xy = xy.copy() if travelled >= move.stop else None
+        move.track(time, xy)
         if move.t_stopped is not None:
-            if time - move.t_stopped >= c.dwell_time:
+            if time - move.t_stopped >= self.config.dwell_time:
                 self._move = None
                 self._peg_centre = xy.copy()
-                path = np.array(move.path)
-                move_type = BoxMoveObservation if self._polygon else MoveObservation
-                self._observe(move_type(path, self._drop_radius, c.drop_width, c.miss), time)
+                self._tilted_here = False
+                self._observe(self._model.move_observation(np.array(move.path)), time)
                 return self._act(time, kin)
-            target = (
-                move.held_xy
-                if move.held_xy is not None
-                else move.start_xy + move.command_end * move.direction
-            )
-            return SearchAction(MOVE, self._plate.press_at(target))
-        tau = min((time - move.t_start) / move.duration, 1.0)
-        s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
-        ds = 30.0 * tau**2 * (1.0 - tau) ** 2 / move.duration
-        target = move.start_xy + move.command_end * s * move.direction
-        return SearchAction(MOVE, self._plate.press_at(target, move.command_end * ds * move.direction))
+            return SearchAction(MOVE, self._plate.press_at(move.held_target()))
+        target, velocity = move.command_at(time)
+        return SearchAction(MOVE, self._plate.press_at(target, velocity))
