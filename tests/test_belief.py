@@ -442,7 +442,10 @@ def test_belief_search_under_the_realistic_preset_at_the_far_edge(monkeypatch):
                          conditions=realistic.conditions, noise=realistic.noise)  # fmt: skip
     result = run_trial(config)
     _assert_searched(result, result.reason)
-    unboosted = dataclasses.replace(config, strategy=BeliefConfig(boost_force=BeliefConfig().force))
+    # Without the sweep of b's support, which would take any search that fails here.
+    unboosted = dataclasses.replace(
+        config, strategy=BeliefConfig(boost_force=BeliefConfig().force, sweep_speed=0.0)
+    )
     assert run_trial(unboosted).metrics.success
     before = dataclasses.replace(
         unboosted,

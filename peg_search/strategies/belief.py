@@ -426,11 +426,16 @@ class BeliefSearch(SearchStrategy):
         self._sweep_start, self._sweep_reason = time, reason
 
     def _sweeping(self, time: float) -> SearchAction:
-        """Press along the sweep; fail once it has ended without a drop."""
+        """Press along the sweep, level as the search began; fail once it has ended without a drop.
+
+        Level, as the spiral presses, not at the face's orientation the seats measured: a model
+        error can turn the compliant seat's face by degrees (9 deg at 5 % with the ideal tau_ext),
+        and a peg dragged tilted rides on its rim, whose height varies, and reads as a drop.
+        """
         assert self._sweep is not None
         t = time - self._sweep_start
         xy, velocity = self._sweep.at(t)
-        command = self._plate.press_at(xy, velocity)
+        command = self.context.press_at(xy, velocity)
         if t > self._sweep.duration + 0.5:
             reason = f"{self._sweep_reason}, nor in a {self._sweep.duration:.0f} s sweep of b's support"
             return SearchAction(SWEEP, command, reason)
