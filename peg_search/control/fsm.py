@@ -8,6 +8,7 @@ remain (default 0, as in the paper). Every transition reads only the propriocept
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from enum import StrEnum
 
@@ -59,6 +60,9 @@ CONTACT_WINDOW = 5
 FREE_GAINS = ImpedanceGains()
 #: Gains while pressing on the plate: no vertical stiffness (the feed-forward force presses).
 PRESS_GAINS = ImpedanceGains(stiffness_translation=(2000.0, 2000.0, 0.0))
+#: Insert counts as going deeper once {P} has sunk this much past its deepest so far: a wedged
+#: peg creeps by a tenth of a millimetre a second, a free one sinks 30 mm in 0.4 s [m].
+INSERT_PROGRESS = 0.0005
 #: Gains while inserting: laterally compliant so that the hole's wall can centre the peg.
 INSERT_GAINS = ImpedanceGains(
     stiffness_translation=(300.0, 300.0, 0.0), damping_translation=(60.0, 60.0, 120.0)
@@ -99,6 +103,14 @@ class FsmConfig:
         free_gains: Impedance gains away from contact.
         press_gains: Impedance gains while pressing on the plate.
         insert_gains: Impedance gains during Insert.
+        insert_stall_time: An Insert that has gone no deeper for this long backs out (an upward
+            ``insert_force`` for ``insert_backout_time``) and presses on at the orientation the
+            search last held (where the strategy measured the plate's face, as ``belief``'s flush
+            seat does; the others hold the peg level), once: the level peg wedges in a tilted hole
+            where the clearance no longer covers the tilt, some 20 mm deep at 3 deg and 1 mm.
+            Longer than any Insert of the committed sweeps (0.5 s at most), so that none of them
+            reaches it [s].
+        insert_backout_time: See ``insert_stall_time`` [s].
     """
 
     approach_speed: float = bounded(0.01, unit="m/s", low=0.0, low_open=True)
@@ -116,6 +128,8 @@ class FsmConfig:
     free_gains: ImpedanceGains = field(default=FREE_GAINS)
     press_gains: ImpedanceGains = field(default=PRESS_GAINS)
     insert_gains: ImpedanceGains = field(default=INSERT_GAINS)
+    insert_stall_time: float = bounded(1.0, unit="s", low=0.0, low_open=True)
+    insert_backout_time: float = bounded(0.3, unit="s", low=0.0)
 
     def __post_init__(self) -> None:
         validate(self)
@@ -164,6 +178,7 @@ class InsertionFsm:
         self.retries_left = self.config.retries
         self.timeline: list[tuple[float, str]] = []
         self.reason = ""
+        self._search_rpy = PEG_DOWN_RPY  # the orientation the search last held
         self.aligned_at_start = False
         #: The plate's top as measured by contact: {P}'s height pressed on it after settling, or the
         #: hole's bottom plus the nominal depth where the peg went in untouched; None before [m].
@@ -238,10 +253,12 @@ class InsertionFsm:
             return self._hold(kin)
         return self._search(time, observation, kin)
 
-    def _press(self, xy: np.ndarray, z: float, gains: ImpedanceGains, force: float) -> Command:
+    def _press(
+        self, xy: np.ndarray, z: float, gains: ImpedanceGains, force: float, rpy: np.ndarray = PEG_DOWN_RPY
+    ) -> Command:
         return Command(
             np.array([xy[0], xy[1], z]),
-            PEG_DOWN_RPY,
+            rpy,
             gains,
             wrench_ff_in_world=np.array([0.0, 0.0, -force, 0.0, 0.0, 0.0]),
         )
@@ -416,6 +433,7 @@ class InsertionFsm:
             return self._hold(kin)
         if action.phase != self.state:
             self._enter(action.phase, time)
+        self._search_rpy = action.command.rpy_d
         return action.command
 
     def _dropped(self, kin: PegKinematics) -> bool:
@@ -424,6 +442,9 @@ class InsertionFsm:
 
     def _begin_insert(self, time: float, kin: PegKinematics) -> Command:
         self._insert_xy = kin.position_peg_in_world[:2].copy()
+        self._insert_deepest, self._insert_deeper_at = -math.inf, time
+        self._insert_rpy = PEG_DOWN_RPY
+        self._backout_until: float | None = None  # when a back-out ends, once one began
         self._enter(State.INSERT, time)
         return self._insert(time, kin)
 
@@ -439,7 +460,18 @@ class InsertionFsm:
         if time - self._t_enter > c.insert_timeout:
             self.fail(f"jammed in Insert at depth {depth * 1e3:.1f} mm", time)
             return self._hold(kin)
-        return self._press(self._insert_xy, kin.position_peg_in_world[2], c.insert_gains, c.insert_force)
+        if depth > self._insert_deepest + INSERT_PROGRESS:
+            self._insert_deepest, self._insert_deeper_at = depth, time
+        force = c.insert_force
+        if self._backout_until is None and time - self._insert_deeper_at >= c.insert_stall_time:
+            # Wedged: back out and press on at the orientation the search held (once).
+            self._backout_until = time + c.insert_backout_time
+            self._insert_rpy = self._search_rpy
+        if self._backout_until is not None and time < self._backout_until:
+            force = -c.insert_force
+            self._insert_deeper_at = time  # the stall is timed afresh once it presses again
+        z = kin.position_peg_in_world[2]
+        return self._press(self._insert_xy, z, c.insert_gains, force, self._insert_rpy)
 
     def _reset(self, time: float, kin: PegKinematics) -> Command:
         c = self.config

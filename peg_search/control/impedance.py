@@ -27,6 +27,7 @@ __all__ = [
     "ImpedanceGains",
     "euler_rate_matrix",
     "latency_damping_caps",
+    "rotation_of",
     "rpy_of",
     "wrap_angle",
 ]
@@ -161,6 +162,11 @@ def wrap_angle(angle: np.ndarray) -> np.ndarray:
 def rpy_of(rotation: np.ndarray) -> np.ndarray:
     """Roll-pitch-yaw (R = Rz(yaw) Ry(pitch) Rx(roll)) of a rotation matrix [rad]."""
     return np.asarray(pin.rpy.matrixToRpy(rotation))
+
+
+def rotation_of(rpy: np.ndarray) -> np.ndarray:
+    """The rotation matrix of roll-pitch-yaw angles (R = Rz(yaw) Ry(pitch) Rx(roll)) [-], (3, 3)."""
+    return np.asarray(pin.rpy.rpyToMatrix(np.asarray(rpy, dtype=float)))
 
 
 def euler_rate_matrix(rpy: np.ndarray) -> np.ndarray:

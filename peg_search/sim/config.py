@@ -266,7 +266,7 @@ class WorldConditions:
 LATER_DEFAULTS: dict[str, dict[str, Any]] = {
     "scene": {"peg_shape": "round", "peg_size": None},
     "world": {"hole_yaw": 0.0},
-    "fsm": {"surface_range": 0.015},
+    "fsm": {"surface_range": 0.015, "insert_stall_time": 1.0, "insert_backout_time": 0.3},
 }
 
 

@@ -34,7 +34,7 @@ import numpy as np
 
 from peg_search.control.calibration import tared
 from peg_search.control.dynamics import PegKinematics
-from peg_search.control.impedance import Command, ImpedanceGains, rpy_of
+from peg_search.control.impedance import Command, ImpedanceGains, rotation_of, rpy_of
 from peg_search.control.sensing import Observation
 from peg_search.strategies.base import (
     MAX_PATH_SPEED,
@@ -48,11 +48,16 @@ from peg_search.strategies.belief_move import Move, line_spread
 from peg_search.strategies.footprint_model import PushResult, RimPoint, footprint_model
 from peg_search.strategies.polygon_model import BoxMoveObservation
 from peg_search.strategies.sweep import SweepPath
+from peg_search.strategies.tilt import tilt_angle
 from peg_search.strategies.tilt_detector import Push
 from peg_search.validation import bounded, validate
 
 __all__ = ["MOVE", "PROBE", "SETTLE", "SWEEP", "BeliefConfig", "BeliefSearch"]
 
+#: The largest tilt of the plate's face from level that the sweep holds, as the seats measured it;
+#: past it the face is the seat's error, not the plate's (a cell's plate is level to a degree or
+#: two; a 5 % model error turns the compliant seat's face by 9 deg) [rad].
+PLATE_TILT_LIMIT = math.radians(5.0)
 #: The firmest push [N]: twice the boost's 100 N, which the realistic preset's friction needed.
 MAX_PUSH_FORCE = 200.0
 
@@ -295,6 +300,7 @@ class BeliefSearch(SearchStrategy):
         self._failure: str | None = None
         self._sweep: SweepPath | None = None
         self._sweep_start = 0.0
+        self._sweep_plate = context  # what the sweep presses at: the plate's face, or level
         self._sweep_reason = ""
         self._mode = None
         self._tilted_here = False  # whether a push from where the peg is tilted since its last Move
@@ -424,18 +430,22 @@ class BeliefSearch(SearchStrategy):
             self._peg_centre, self._start_xy, belief.points_xy_in_world, weights, clearance, c.sweep_speed
         )
         self._sweep_start, self._sweep_reason = time, reason
+        tilt = tilt_angle(rotation_of(ctx.rpy_d), rotation_of(self._plate.rpy_d))
+        self._sweep_plate = self._plate if tilt <= PLATE_TILT_LIMIT else ctx
 
     def _sweeping(self, time: float) -> SearchAction:
-        """Press along the sweep, level as the search began; fail once it has ended without a drop.
+        """Press along the sweep at the plate's orientation; fail once it has ended without a drop.
 
-        Level, as the spiral presses, not at the face's orientation the seats measured: a model
-        error can turn the compliant seat's face by degrees (9 deg at 5 % with the ideal tau_ext),
-        and a peg dragged tilted rides on its rim, whose height varies, and reads as a drop.
+        The face's orientation the seats measured, where it lies within :data:`PLATE_TILT_LIMIT`
+        of the level the search began at (a tilted plate: the FSM's Insert turns a wedged peg to
+        it), else level, as the spiral presses: a model error can turn the compliant seat's face by
+        degrees (9 deg at 5 % with the ideal tau_ext), and a peg dragged that tilted rides on its
+        rim, whose height varies, and reads as a drop.
         """
         assert self._sweep is not None
         t = time - self._sweep_start
         xy, velocity = self._sweep.at(t)
-        command = self.context.press_at(xy, velocity)
+        command = self._sweep_plate.press_at(xy, velocity)
         if t > self._sweep.duration + 0.5:
             reason = f"{self._sweep_reason}, nor in a {self._sweep.duration:.0f} s sweep of b's support"
             return SearchAction(SWEEP, command, reason)
