@@ -80,7 +80,7 @@ AXES = (
         "0.002",
         {
             "tilt": ("tilt-contact-timeconst",),
-            "belief": ("r-belief-contact-timeconst",),
+            "belief": ("y-belief-contact-timeconst", "r-belief-contact-timeconst"),
             "spiral": ("s12-spiral-contact-timeconst",),
         },
     ),
@@ -126,7 +126,7 @@ AXES = (
         "0",
         {
             "tilt": ("tilt-joint-friction",),
-            "belief": ("r-belief-joint-friction", "x-belief-joint-friction"),
+            "belief": ("y-belief-joint-friction", "r-belief-joint-friction", "x-belief-joint-friction"),
             "spiral": ("s12-spiral-joint-friction",),
         },
     ),
@@ -137,7 +137,7 @@ AXES = (
         "0",
         {
             "tilt": ("tilt-hole-tilt",),
-            "belief": ("r-belief-hole-tilt", "x-belief-hole-tilt"),
+            "belief": ("y-belief-hole-tilt", "r-belief-hole-tilt", "x-belief-hole-tilt"),
             "spiral": ("s12-spiral-hole-tilt",),
         },
         "The spiral's rows ran under MuJoCo 4.2.0.",
@@ -219,15 +219,16 @@ AXES = (
         "N m",
         "0",
         {
-            "tilt": ("w-tau-bias", ("w-hole-height-error", "0", "0")),
-            "belief": ("w-tau-bias", ("w-hole-height-error", "0", "0")),
+            "tilt": ("y-tilt-tau-bias", ("w-hole-height-error", "0", "0")),
+            "belief": ("y-belief-tau-bias-3", "w-tau-bias", ("w-hole-height-error", "0", "0")),
             "spiral": ("w-spiral-tau-bias", ("w-spiral-hole-height-error", "0", "0")),
         },
         "A link-side sensor's offset, on the reading and on the arm (`--tau-bias-path both`, the "
-        "default), calibrated in free air; the subgrid of distinct directions. belief's 3 N m was "
-        "stopped for time after 14 trials; the spiral ran at 1.5 N m only. Before the "
-        "calibration the offset biased the reading only and belief failed every trial from 0.5 N m "
-        "(`CHANGELOG.md`).",
+        "default), calibrated in free air and cancelled in joint space; the subgrid of distinct "
+        "directions. belief's 0.2-1.5 N m and the spiral's 1.5 N m (the only level it ran) are from "
+        "before the joint-space cancellation, when the felt wrench came off the Cartesian "
+        "feed-forward (`w-tau-bias`, `w-spiral-tau-bias`). Before the calibration the offset biased "
+        "the reading only and belief failed every trial from 0.5 N m (`CHANGELOG.md`).",
     ),
     Axis(
         "tau-bias-reading",
@@ -260,7 +261,7 @@ AXES = (
         "0",
         {
             "tilt": ("tilt-model-error",),
-            "belief": ("x-belief-model-error-12", "x-belief-model-error"),
+            "belief": ("y-belief-model-error", "x-belief-model-error-12", "x-belief-model-error"),
             "spiral": ("s12-spiral-model-error",),
         },
     ),
@@ -505,6 +506,46 @@ def figure(axis: Axis, path: Path) -> None:
     tmp.replace(path)
 
 
+def dominance(level: int = 2) -> str:
+    """Belief against the blind spiral at every level both ran.
+
+    The goal: as many successes at a fifth of the spiral's T_s, or more. The tables hold mean T_s
+    over successes, not medians.
+    """
+    lines = [
+        "#" * level + " Belief against the spiral",
+        "",
+        "Every level where both ran: successes of each, and belief's mean T_s over the spiral's",
+        "(means over successes: the tables hold no medians). Short of the goal (at least as many",
+        "successes, at most a fifth of the time) where marked.",
+        "",
+        "| axis | level | belief | spiral | T_s belief / spiral | |",
+        "|---|---|---|---|---|---|",
+    ]
+    short = 0
+    for axis in AXES:
+        levels, cells = axis_table(axis)
+        if "belief" not in cells or "spiral" not in cells:
+            continue
+        for lv in levels:
+            b, s = find(cells["belief"], lv), find(cells["spiral"], lv)
+            if b is None or s is None:
+                continue
+            fewer = b.successes / b.n < s.successes / s.n
+            ratio = None
+            if b.search_time_s is not None and s.search_time_s is not None:
+                ratio = b.search_time_s / s.search_time_s
+            slow = ratio is not None and ratio > 0.2
+            mark = "short" if fewer or slow else ""
+            short += bool(mark)
+            shown = "-" if ratio is None else f"{ratio:.2f}"
+            lines.append(
+                f"| {axis.name} | {lv} | {b.successes}/{b.n} | {s.successes}/{s.n} | {shown} | {mark} |"
+            )
+    lines += ["", f"{short} level(s) short of the goal.", ""]
+    return "\n".join(lines)
+
+
 def atlas() -> str:
     """The whole atlas as Markdown."""
     head = [
@@ -519,7 +560,7 @@ def atlas() -> str:
         "the axis's own files do not hold it. The files of each table are named under it.",
         "",
     ]
-    return "\n".join(head) + "\n" + "\n".join(markdown(axis) for axis in AXES)
+    return "\n".join(head) + "\n" + "\n".join(markdown(axis) for axis in AXES) + "\n" + dominance()
 
 
 #: The block of ``docs/robustness.md`` that holds the atlas's tables, between these two lines.
@@ -541,6 +582,7 @@ def main() -> None:
     text = page.read_text(encoding="utf-8")
     if BEGIN in text and END in text:
         tables = "\n".join(markdown(axis, prefix="robustness/", level=3) for axis in AXES)
+        tables += "\n" + dominance(level=3)
         head, rest = text.split(BEGIN, 1)
         write(page, head + BEGIN + "\n\n" + tables + "\n" + END + rest.split(END, 1)[1])
     for axis in AXES:
