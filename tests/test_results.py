@@ -69,14 +69,7 @@ STORES = (
     # their fingerprint.
     PinnedStore("results", {"methods": "tilt"}, (("tilt", 0, 0), ("tilt", 9, 31), ("tilt", 4, 47))),
     PinnedStore("belief-results", {"methods": "belief"}, (("belief", 0, 5), ("belief", 7, 44))),
-    # The spiral's on the earlier grid (-180 and 180 deg both), rerun with the kernels pinned
-    # (docs/results.md): Haswell.
-    PinnedStore(
-        "results/spiral-endpoint",
-        {"methods": "spiral", "grid": "paper-endpoint"},
-        (("spiral", 0, 12),),
-        "Haswell",
-    ),
+    PinnedStore("results/spiral", {"methods": "spiral"}, (("spiral", 0, 12), ("spiral", 6, 40))),
     PinnedStore("results/panda-tilt", {"methods": "tilt", "robot": "panda"}, (("tilt", 2, 17),)),
     # On the earlier grid, stored before the kernels were pinned, on a machine whose kernel was not
     # recorded.
