@@ -312,15 +312,15 @@ AXES = (
         "",
         None,
         {
-            "tilt": ("w-realistic",),
+            "tilt": ("y-tilt-realistic", "w-realistic"),
             "belief": ("y-belief-realistic", "w-realistic"),
             "spiral": ("q-spiral-realistic",),
         },
-        "Each method's ideal world on the same 600 is Table I (`docs/results.md`). belief: the "
-        "preset with its 0.5 N m sensor offset, calibrated in free air and cancelled in joint space, "
-        "the plate found by contact and the law's prediction, on the grid of distinct directions; "
-        "tilt's row is from before the joint-space cancellation (`w-realistic`); the spiral's is the "
-        "preset before all these (no offset) on the earlier grid, not rerun (`CHANGELOG.md`).",
+        "Each method's ideal world on the same 600 is Table I (`docs/results.md`). tilt and belief: "
+        "the preset with its 0.5 N m sensor offset, calibrated in free air and cancelled in joint "
+        "space, the plate found by contact and the law's prediction, on the grid of distinct "
+        "directions; the spiral's row is the preset before all these (no offset) on the earlier "
+        "grid, not rerun (`CHANGELOG.md`).",
     ),
 )
 
