@@ -121,7 +121,7 @@ def test_a_sweep_without_a_drop_fails_with_both_reasons():
     strategy.start(SearchContext(position, 0.010, 0.0105, position, PEG_DOWN_RPY, 5.0, PRESS_GAINS))
     strategy._give_up("no drop after 12 pushes on this approach", 0.0)
     assert strategy._sweep is not None
-    end = strategy._sweep.duration + 1.0
+    end = strategy._sweep.path.duration + 1.0
     action = strategy.step(end, Observation(end, np.zeros(7), np.zeros(7), np.zeros(7)), None)  # type: ignore[arg-type]
     assert action.phase == "Sweep"
     assert action.failure is not None

@@ -28,7 +28,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 
@@ -45,6 +45,7 @@ from peg_search.strategies.base import (
 )
 from peg_search.strategies.belief_model import GridBelief, MoveObservation
 from peg_search.strategies.belief_move import Move, line_spread
+from peg_search.strategies.blind import PATH_END_GRACE
 from peg_search.strategies.footprint_model import PushResult, RimPoint, footprint_model
 from peg_search.strategies.polygon_model import BoxMoveObservation
 from peg_search.strategies.sweep import SweepPath
@@ -254,6 +255,22 @@ class BeliefConfig:
         return force
 
 
+class _Sweep(NamedTuple):
+    """The sweep of b's support in progress.
+
+    Attributes:
+        path: Where it presses, from its start.
+        t_start: When it began [s].
+        plate: The context it presses with: the plate's face, or level.
+        reason: What ended the pushes.
+    """
+
+    path: SweepPath
+    t_start: float
+    plate: SearchContext
+    reason: str
+
+
 class BeliefSearch(SearchStrategy):
     """Probe, Settle and Move on a belief that keeps every observation (``docs/belief.md``).
 
@@ -298,10 +315,7 @@ class BeliefSearch(SearchStrategy):
         self._probes = 0
         self._tilts = 0  # pushes of this approach that tilted
         self._failure: str | None = None
-        self._sweep: SweepPath | None = None
-        self._sweep_start = 0.0
-        self._sweep_plate = context  # what the sweep presses at: the plate's face, or level
-        self._sweep_reason = ""
+        self._sweep: _Sweep | None = None
         self._mode = None
         self._tilted_here = False  # whether a push from where the peg is tilted since its last Move
         gains = context.press_gains
@@ -426,12 +440,11 @@ class BeliefSearch(SearchStrategy):
             return
         weights = None if emptied else belief.weights()
         clearance = 2.0 * (ctx.hole_radius - ctx.peg_radius)
-        self._sweep = SweepPath(
+        path = SweepPath(
             self._peg_centre, self._start_xy, belief.points_xy_in_world, weights, clearance, c.sweep_speed
         )
-        self._sweep_start, self._sweep_reason = time, reason
         tilt = tilt_angle(rotation_of(ctx.rpy_d), rotation_of(self._plate.rpy_d))
-        self._sweep_plate = self._plate if tilt <= PLATE_TILT_LIMIT else ctx
+        self._sweep = _Sweep(path, time, self._plate if tilt <= PLATE_TILT_LIMIT else ctx, reason)
 
     def _sweeping(self, time: float) -> SearchAction:
         """Press along the sweep at the plate's orientation; fail once it has ended without a drop.
@@ -442,12 +455,13 @@ class BeliefSearch(SearchStrategy):
         degrees (9 deg at 5 % with the ideal tau_ext), and a peg dragged that tilted rides on its
         rim, whose height varies, and reads as a drop.
         """
-        assert self._sweep is not None
-        t = time - self._sweep_start
-        xy, velocity = self._sweep.at(t)
-        command = self._sweep_plate.press_at(xy, velocity)
-        if t > self._sweep.duration + 0.5:
-            reason = f"{self._sweep_reason}, nor in a {self._sweep.duration:.0f} s sweep of b's support"
+        sweep = self._sweep
+        assert sweep is not None
+        t = time - sweep.t_start
+        xy, velocity = sweep.path.at(t)
+        command = sweep.plate.press_at(xy, velocity)
+        if t > sweep.path.duration + PATH_END_GRACE:
+            reason = f"{sweep.reason}, nor in a {sweep.path.duration:.0f} s sweep of b's support"
             return SearchAction(SWEEP, command, reason)
         return SearchAction(SWEEP, command)
 

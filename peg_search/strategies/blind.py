@@ -15,7 +15,10 @@ from peg_search.control.dynamics import PegKinematics
 from peg_search.control.sensing import Observation
 from peg_search.strategies.base import SearchAction, SearchContext, SearchStrategy
 
-__all__ = ["BlindPathSearch"]
+__all__ = ["PATH_END_GRACE", "BlindPathSearch"]
+
+#: How long a path's end is held for a drop before the search fails [s].
+PATH_END_GRACE = 0.5
 
 
 class BlindPathSearch(SearchStrategy):
@@ -43,7 +46,7 @@ class BlindPathSearch(SearchStrategy):
         t = min(time, self.duration)
         offset, velocity = self.path(t)
         command = self.context.press_at(self._centre + offset, velocity if time < self.duration else None)
-        if time > self.duration + 0.5:
+        if time > self.duration + PATH_END_GRACE:
             return SearchAction(
                 self.phase, command, f"{self.name} path ended after {self.duration:.1f} s without a drop"
             )
