@@ -31,7 +31,9 @@ from peg_search.experiment.trial import TrialConfig, TrialRunner
 from peg_search.sim.config import SceneConfig
 from peg_search.strategies import BeliefConfig, BeliefSearch
 from peg_search.strategies.belief_model import MoveObservation, PushObservation, chord_offset
+from peg_search.strategies.belief_move import MoveTuning
 from peg_search.strategies.polygon_model import PolygonPushObservation, support_chord
+from peg_search.strategies.tilt_detector import PushTuning
 
 R_PEG, R_HOLE = 0.010, 0.0105
 
@@ -83,8 +85,8 @@ def push() -> None:
                 for offset in (0.0, 20.0, 35.0, 50.0):
                     confirmed.clear()
                     strategy = BeliefConfig(ramp_time=ramp, hold_time=1.5, n_angles=1, max_probes=1,
-                                            first_angle=math.radians(theta + offset), release_tilt=0.0,
-                                            fit_offset_target=1.0)  # fmt: skip
+                                            first_angle=math.radians(theta + offset),
+                                            push=PushTuning(release_tilt=0.0, fit_offset_target=1.0))  # fmt: skip
                     config = TrialConfig(
                         method="belief", dr=dr * 1e-3, theta=math.radians(theta), strategy=strategy
                     )
@@ -131,7 +133,7 @@ def move() -> None:
             ok, times, worst, move_time, misses = 0, [], 0.0, [], 0
             for dr, theta in cases:
                 deviation.clear()
-                strategy = BeliefConfig(move_speed=speed * 1e-3, move_accel=accel)
+                strategy = BeliefConfig(move_speed=speed * 1e-3, move=MoveTuning(move_accel=accel))
                 runner = TrialRunner(TrialConfig(method="belief", dr=dr * 1e-3, theta=math.radians(theta),
                                                  strategy=strategy))  # fmt: skip
                 while not runner.tick():
@@ -171,7 +173,7 @@ def likelihood() -> None:
         offset_error = observation.line.offset - float(chord_offset(np.array(d), R_PEG, R_HOLE))
         rows.append((angle_error, offset_error, sigma_angle, sigma_offset))
     a = np.array(rows)
-    bias = config.offset_bias
+    bias = config.observation.offset_bias
     print(f"likelihood: n={len(a)}, angle error mean {math.degrees(a[:, 0].mean()):+.3f} deg, rms "
           f"{math.degrees(float(np.sqrt((a[:, 0] ** 2).mean()))):.3f}, max {math.degrees(abs(a[:, 0]).max()):.3f}; "
           f"offset error mean {a[:, 1].mean() * 1e3:+.3f} mm, rms {np.sqrt((a[:, 1] ** 2).mean()) * 1e3:.3f}, max "
@@ -262,9 +264,9 @@ def shape_likelihood() -> None:
             print(f"shape-likelihood: dr={dr:.2f} theta={math.degrees(theta):.1f}: no tilt")
             continue
         kind = "strip" if np.abs(n_hat[0]).min() < 1e-6 else "L"
-        sigma_angle = math.hypot(line.angle_std, config.angle_floor, config.yaw_std)
+        sigma_angle = math.hypot(line.angle_std, config.observation.angle_floor, config.yaw_std)
         sigma_offset = math.hypot(
-            line.offset_std, config.offset_floor, 0.5 * config.yaw_std * float(length[0])
+            line.offset_std, config.observation.offset_floor, 0.5 * config.yaw_std * float(length[0])
         )
         angle_error = math.remainder(line.normal_angle - math.atan2(n_hat[0, 1], n_hat[0, 0]), math.tau)
         offset_error = line.offset - float(offset[0])

@@ -143,11 +143,20 @@ def bounded(default: Any = dataclasses.MISSING, **bound: Any) -> Any:
 
 
 def bound_of(config_type: type, name: str) -> Bound | None:
-    """The :class:`Bound` that field ``name`` of the dataclass ``config_type`` declares, if any."""
+    """The :class:`Bound` that field ``name`` of the dataclass ``config_type`` declares, if any.
+
+    A field whose default is itself a config (a record of constants) is searched too.
+    """
     for f in dataclasses.fields(config_type):
         if f.name == name:
             bound = f.metadata.get(BOUND_KEY)
             return bound if isinstance(bound, Bound) else None
+    for f in dataclasses.fields(config_type):
+        record = f.default_factory
+        if isinstance(record, type) and dataclasses.is_dataclass(record):
+            inner = bound_of(record, name)
+            if inner is not None:
+                return inner
     return None
 
 

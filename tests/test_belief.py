@@ -26,6 +26,8 @@ from peg_search.strategies.belief_model import (
     chord_offset,
     tilt_probability,
 )
+from peg_search.strategies.belief_move import MoveTuning
+from peg_search.strategies.footprint_model import ObservationTuning
 
 R_PEG, R_HOLE = 0.010, 0.0105
 
@@ -33,8 +35,8 @@ R_PEG, R_HOLE = 0.010, 0.0105
 def _push(centre, angle, line, config=None):
     config = config or BeliefConfig()
     return PushObservation(
-        np.asarray(centre, float), angle, line, R_PEG, R_HOLE, config.tilt_margin, config.tilt_width,
-        config.lapse, config.angle_floor, config.offset_floor, 0.0,
+        np.asarray(centre, float), angle, line, R_PEG, R_HOLE, config.observation.tilt_margin, config.observation.tilt_width,
+        config.lapse, config.observation.angle_floor, config.observation.offset_floor, 0.0,
     )  # fmt: skip
 
 
@@ -70,7 +72,9 @@ def test_noiseless_map_is_within_a_tenth_of_a_millimetre():
     for _ in range(5):
         d, direction = rng.uniform(0.0067, 0.015), rng.uniform(-math.pi, math.pi)
         v = d * np.array([math.cos(direction), math.sin(direction)])
-        belief = GridBelief(np.zeros(2), R_HOLE - R_PEG, R_HOLE + R_PEG, config.grid_step, config.refine_step)
+        belief = GridBelief(
+            np.zeros(2), R_HOLE - R_PEG, R_HOLE + R_PEG, config.grid_step, config.observation.refine_step
+        )
         line = TiltLine(direction, float(chord_offset(np.array(d), R_PEG, R_HOLE)), 0.0, 0.0, 0.01, 10)
         belief.update(_push(np.zeros(2), direction, line, config))
         assert np.linalg.norm(belief.mode() - v) < 1e-4
@@ -79,7 +83,9 @@ def test_noiseless_map_is_within_a_tenth_of_a_millimetre():
 
 def test_no_tilt_and_a_missed_move_remove_their_hypotheses():
     config = BeliefConfig()
-    belief = GridBelief(np.zeros(2), R_HOLE - R_PEG, R_HOLE + R_PEG, config.grid_step, config.refine_step)
+    belief = GridBelief(
+        np.zeros(2), R_HOLE - R_PEG, R_HOLE + R_PEG, config.grid_step, config.observation.refine_step
+    )
     belief.update(_push(np.zeros(2), 0.0, None, config))
     w = belief.weights()
     d = np.linalg.norm(belief.points_xy_in_world, axis=1)
@@ -100,7 +106,7 @@ def test_config_is_validated():
     with pytest.raises(InvalidParameterError, match="ramp_time"):
         BeliefConfig(ramp_time=0.0)
     with pytest.raises(InvalidParameterError, match="drop_fraction"):
-        BeliefConfig(drop_fraction=1.5)
+        ObservationTuning(drop_fraction=1.5)
 
 
 def _first_push(
@@ -125,23 +131,25 @@ def test_simulated_tilt_line_lies_where_the_model_predicts(seed, first_observati
     sigma_angle, sigma_offset = observation.sigmas()
     angle_error = math.remainder(math.atan2(v[1], v[0]) - observation.line.normal_angle, math.tau)
     offset_error = (
-        float(chord_offset(np.array(d), R_PEG, R_HOLE)) + BeliefConfig().offset_bias - observation.line.offset
+        float(chord_offset(np.array(d), R_PEG, R_HOLE))
+        + BeliefConfig().observation.offset_bias
+        - observation.line.offset
     )
     assert abs(angle_error) < 3.0 * sigma_angle, (math.degrees(angle_error), math.degrees(sigma_angle))
     assert abs(offset_error) < 3.0 * sigma_offset, (offset_error, sigma_offset)
     # and the belief's likelihood of the true v is near its best
     config = BeliefConfig()
     exact = PushObservation(observation.peg_centre_xy_in_world, observation.angle, observation.line,
-                            R_PEG, R_HOLE, config.tilt_margin, config.tilt_width, config.lapse,
-                            config.angle_floor, config.offset_floor, config.offset_bias)  # fmt: skip
+                            R_PEG, R_HOLE, config.observation.tilt_margin, config.observation.tilt_width, config.lapse,
+                            config.observation.angle_floor, config.observation.offset_floor, config.observation.offset_bias)  # fmt: skip
     assert exact.log_likelihood((observation.peg_centre_xy_in_world + v)[None])[0] > -0.5 * 9.0 * 2
 
 
 def test_a_push_on_the_support_side_does_not_tilt(first_observation):
     observation, v = _first_push(first_observation, 0.010, math.radians(40.0), math.radians(40.0 + 180.0))
     assert observation.line is None
-    p = tilt_probability(v[None], observation.angle, R_PEG, R_HOLE, BeliefConfig().tilt_margin,
-                         BeliefConfig().tilt_width, 0.0)  # fmt: skip
+    p = tilt_probability(v[None], observation.angle, R_PEG, R_HOLE, BeliefConfig().observation.tilt_margin,
+                         BeliefConfig().observation.tilt_width, 0.0)  # fmt: skip
     assert p[0] < 1e-6
 
 
@@ -184,7 +192,9 @@ def test_belief_search_with_sensor_noise(dr_mm, theta_deg, seed):
 
 def test_a_move_without_a_drop_is_counted_and_the_search_goes_on():
     """A model wrong by 1 mm sends the first Moves beside the hole; the misses move b, and it inserts."""
-    wrong = BeliefConfig(offset_bias=0.001, offset_floor=3e-5, stop_sigmas=0.0)
+    wrong = BeliefConfig(
+        observation=ObservationTuning(offset_bias=0.001, offset_floor=3e-5), move=MoveTuning(stop_sigmas=0.0)
+    )
     runner = TrialRunner(TrialConfig(method="belief", dr=0.010, theta=math.radians(60.0), strategy=wrong))
     while not runner.tick():
         pass
@@ -217,20 +227,22 @@ def _context() -> SearchContext:
 
 def test_an_emptied_belief_fails_with_its_reason():
     """Without the sweep, observations that rule out every hypothesis end the search in Fail, with that reason."""
-    config = BeliefConfig(outlier=0.0, angle_floor=1e-3, offset_floor=1e-5, sweep_speed=0.0)
+    config = BeliefConfig(
+        observation=ObservationTuning(outlier=0.0, angle_floor=1e-3, offset_floor=1e-5), sweep_speed=0.0
+    )
     strategy = BeliefSearch(config)
     strategy.start(_context())
-    assert strategy.belief is not None and strategy.belief.plausible(config.rule_out)
+    assert strategy.belief is not None and strategy.belief.plausible(config.observation.rule_out)
     # Two sharp tilt lines that no one hole explains: one towards +x, one towards -x.
     a = float(chord_offset(np.array(0.010), R_PEG, R_HOLE))
     first = dataclasses.replace(
         _push([0.6, 0.0], 0.0, TiltLine(0.0, a, 0.0, 0.0, 0.01, 10), config), outlier=0.0
     )
     strategy.belief.update(first)
-    assert strategy.belief.plausible(config.rule_out)
+    assert strategy.belief.plausible(config.observation.rule_out)
     second = dataclasses.replace(first, angle=math.pi, line=TiltLine(math.pi, a, 0.0, 0.0, 0.01, 10))
     strategy._observe(second, 1.0)
-    assert not strategy.belief.plausible(config.rule_out)
+    assert not strategy.belief.plausible(config.observation.rule_out)
     kin = type("K", (), {})()  # step needs no kinematics once the belief is empty
     action = strategy.step(1.02, Observation(1.02, np.zeros(7), np.zeros(7), np.zeros(7)), kin)  # type: ignore[arg-type]
     assert action.failure is not None and "belief empty" in action.failure
@@ -314,9 +326,9 @@ def test_a_rotation_about_no_line_is_weighed_as_either(monkeypatch):
     a = float(chord_offset(np.array(0.010), R_PEG, R_HOLE))
     weights = []
     cases = [
-        (2.0 * config.max_offset_std, 0.3),
-        (0.1 * config.max_offset_std, 0.3),
-        (2.0 * config.max_offset_std, 3.0),
+        (2.0 * config.observation.max_offset_std, 0.3),
+        (0.1 * config.observation.max_offset_std, 0.3),
+        (2.0 * config.observation.max_offset_std, 3.0),
     ]
     for offset_std, peak_deg in cases:
         strategy = BeliefSearch(config)
@@ -331,7 +343,7 @@ def test_a_rotation_about_no_line_is_weighed_as_either(monkeypatch):
         observation = strategy.belief.observations[-1]  # type: ignore[union-attr]
         assert isinstance(observation, PushObservation) and observation.tilted
         weights.append(observation.flat_weight)
-    assert weights == [config.unfounded_weight, 0.0, 0.0]
+    assert weights == [config.observation.unfounded_weight, 0.0, 0.0]
 
 
 def test_a_push_weighed_as_either_spares_the_supported_hypotheses():
@@ -423,8 +435,8 @@ def test_a_tilt_held_for_its_fit_is_pushed_harder():
     assert c.rim_force(0.5 * c.ramp_time, True) == pytest.approx(0.5 * c.force)
     assert c.rim_force(end, True) == pytest.approx(c.force)
     assert c.rim_force(end + 0.5 * c.ramp_time, True) == pytest.approx(0.5 * (c.force + c.boost_force))
-    assert c.rim_force(end + c.extra_hold_time, True) == pytest.approx(c.boost_force)
-    assert c.rim_force(end + c.extra_hold_time, False) == pytest.approx(c.force)  # polygons
+    assert c.rim_force(end + c.push.extra_hold_time, True) == pytest.approx(c.boost_force)
+    assert c.rim_force(end + c.push.extra_hold_time, False) == pytest.approx(c.force)  # polygons
 
 
 def test_belief_search_under_the_realistic_preset_at_the_far_edge(monkeypatch):
@@ -473,7 +485,7 @@ def test_a_small_tilt_with_a_good_line_is_not_pushed_harder(monkeypatch):
     soft = Conditions(world=WorldConditions(contact_timeconst=0.005))
     result = run_trial(TrialConfig(method="belief", dr=0.015, theta=math.pi, conditions=soft))
     _assert_searched(result, result.reason)
-    target = BeliefConfig().fit_offset_target
+    target = BeliefConfig().push.fit_offset_target
     assert (False, pytest.approx(0.0, abs=target)) in seen  # the first push's give, held at 60 N
     assert all(boosted == (offset_std > target) for boosted, offset_std in seen), seen
 
@@ -497,6 +509,13 @@ def test_a_seat_that_goes_on_ends_by_its_longest_time(monkeypatch):
     while not runner.tick():
         pass
     c = BeliefConfig()
-    longest = c.seat_max_time + c.ramp_time + c.hold_time + c.extra_hold_time + c.release_time + c.settle_time
+    longest = (
+        c.push.seat_max_time
+        + c.ramp_time
+        + c.hold_time
+        + c.push.extra_hold_time
+        + c.push.release_time
+        + c.push.settle_time
+    )
     assert len(ended) >= 3
     assert max(np.diff(ended)) <= longest + 0.05

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import sqlite3
 from pathlib import Path
@@ -12,13 +13,15 @@ from scipy.spatial import ConvexHull
 
 from peg_search.control.fsm import PRESS_GAINS
 from peg_search.control.impedance import PEG_DOWN_RPY
+from peg_search.errors import InvalidParameterError
 from peg_search.experiment.sweep import SweepConfig
-from peg_search.experiment.trial import TrialConfig, run_trial
+from peg_search.experiment.trial import TrialConfig, run_trial, strategy_parameters
 from peg_search.shapes import footprint
 from peg_search.sim.config import SceneConfig
 from peg_search.strategies import BeliefConfig, SearchContext
 from peg_search.strategies.belief_model import TiltLine
-from peg_search.strategies.footprint_model import footprint_model
+from peg_search.strategies.belief_move import MoveTuning
+from peg_search.strategies.footprint_model import ObservationTuning, footprint_model
 from peg_search.strategies.polygon_footprint import PolygonFootprint
 from peg_search.strategies.polygon_model import (
     BoxMoveObservation,
@@ -31,6 +34,8 @@ from peg_search.strategies.polygon_model import (
     support_chord,
 )
 from peg_search.strategies.round_footprint import RoundFootprint
+from peg_search.strategies.tilt_detector import PushTuning
+from peg_search.validation import bound_of
 
 SHAPES = {"square": (0.020, 0.020), "rect": (0.020, 0.030)}
 CLEARANCE = 0.001
@@ -82,12 +87,12 @@ def _exact_push(peg, hole, v, config):
     n_hat, offset, _ = support_chord(peg, hole, v[None])
     points = boundary_points(peg.vertices_xy, config.n_angles)
     s = points @ n_hat[0] - offset[0]
-    if s.max() < config.tilt_margin + 3.0 * config.tilt_width:
+    if s.max() < config.observation.tilt_margin + 3.0 * config.observation.tilt_width:
         return None, n_hat[0]
     line = TiltLine(math.atan2(n_hat[0, 1], n_hat[0, 0]), float(offset[0]), 0.0, 0.0, 0.01, 10)
     observation = PolygonPushObservation(
         np.zeros(2), points[int(np.argmax(s))], line, peg, hole,
-        config.tilt_margin, config.tilt_width, config.lapse, config.angle_floor, config.offset_floor,
+        config.observation.tilt_margin, config.observation.tilt_width, config.lapse, config.observation.angle_floor, config.observation.offset_floor,
     )  # fmt: skip
     return observation, n_hat[0]
 
@@ -107,7 +112,9 @@ def test_noiseless_map_is_within_a_tenth_of_a_millimetre(shape):
         observation, n_hat = _exact_push(peg, hole, v, config)
         if observation is None:
             continue
-        belief = FootprintBelief.over(np.zeros(2), peg, hole, config.grid_step, config.refine_step)
+        belief = FootprintBelief.over(
+            np.zeros(2), peg, hole, config.grid_step, config.observation.refine_step
+        )
         belief.update(observation)
         error = belief.mode() - v
         assert abs(error @ n_hat) < 1e-4
@@ -168,6 +175,35 @@ def test_a_default_belief_sweep_keeps_the_stored_hash():
     assert stored == {sweep.experiment_hash()}
     changed = SweepConfig(methods=("belief",), strategies={"belief": BeliefConfig(yaw_std=0.0)})
     assert changed.experiment_hash() != sweep.experiment_hash()
+    # retilt_confidence moved into a record (MoveTuning): at its default it stays out too, and away
+    # from it, it enters under its own name.
+    retilt = BeliefConfig(move=MoveTuning(retilt_confidence=0.2))
+    assert strategy_parameters(retilt)["retilt_confidence"] == 0.2
+    assert "retilt_confidence" not in strategy_parameters(BeliefConfig())
+
+
+def test_belief_has_few_knobs_and_every_constant_enters_the_hash():
+    """20 fields: 17 quantities and three records of constants, each constant in the hash by its name."""
+    fields = dataclasses.fields(BeliefConfig)
+    assert len(fields) <= 20
+    records = {f.name for f in fields if isinstance(f.default_factory, type)}
+    assert records == set(BeliefConfig.flat_fields) == {"push", "observation", "move"}
+    flat = strategy_parameters(BeliefConfig())
+    assert not records & set(flat)
+    inner = {
+        f.name for record in (PushTuning, ObservationTuning, MoveTuning) for f in dataclasses.fields(record)
+    }
+    assert inner - {"retilt_confidence"} <= set(flat) and len(inner) == 39
+    base = SweepConfig(methods=("belief",), strategies={"belief": BeliefConfig()}).experiment_hash()
+    for changed in (
+        BeliefConfig(push=PushTuning(seat_time=0.2)),
+        BeliefConfig(observation=ObservationTuning(miss=0.1)),
+        BeliefConfig(move=MoveTuning(lead=0.002)),
+    ):
+        assert SweepConfig(methods=("belief",), strategies={"belief": changed}).experiment_hash() != base
+    with pytest.raises(InvalidParameterError, match="miss"):
+        ObservationTuning(miss=1.0)
+    assert bound_of(BeliefConfig, "seat_time") is not None and bound_of(BeliefConfig, "seat_time").unit == "s"
 
 
 @pytest.mark.parametrize(("dr_mm", "theta_deg"), [(8.0, 30.0), (13.0, 65.0), (11.0, 0.0)])
@@ -183,8 +219,10 @@ def test_simulated_tilt_line_lies_where_the_polygon_model_predicts(dr_mm, theta_
     assert isinstance(observation, PolygonPushObservation) and observation.line is not None
     n_hat, offset, length = support_chord(observation.peg_footprint, observation.hole_footprint, v[None])
     line = observation.line
-    sigma_angle = math.hypot(line.angle_std, config.angle_floor, config.yaw_std)
-    sigma_offset = math.hypot(line.offset_std, config.offset_floor, 0.5 * config.yaw_std * float(length[0]))
+    sigma_angle = math.hypot(line.angle_std, config.observation.angle_floor, config.yaw_std)
+    sigma_offset = math.hypot(
+        line.offset_std, config.observation.offset_floor, 0.5 * config.yaw_std * float(length[0])
+    )
     angle_error = math.remainder(line.normal_angle - math.atan2(n_hat[0, 1], n_hat[0, 0]), math.tau)
     assert abs(angle_error) < 3.0 * sigma_angle
     assert abs(line.offset - float(offset[0])) < 3.0 * sigma_offset
@@ -213,5 +251,7 @@ def test_one_footprint_model_serves_every_shape():
         assert not observation.tilted
         belief.update(observation)
         belief.update(model.move_observation(np.array([start, start + np.array([0.001, 0.0])])))
-        assert model.drop_target(belief).shape == (2,) and belief.plausible(BeliefConfig().rule_out)
+        assert model.drop_target(belief).shape == (2,) and belief.plausible(
+            BeliefConfig().observation.rule_out
+        )
         assert not model.retilt(1.0, tilted_here=False)

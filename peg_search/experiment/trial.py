@@ -142,15 +142,26 @@ def strategy_parameters(config: Any) -> Any:
     """A strategy's config as JSON values, less the fields it gained later while at their defaults.
 
     A config class names those in ``later_fields``, so that the sweeps stored before them keep
-    their experiment hash.
+    their experiment hash; and the fields in ``flat_fields``, records of constants whose values
+    enter flattened, each under its own name (as when they were the config's own fields).
     """
     if not dataclasses.is_dataclass(config) or isinstance(config, type):
         return config
-    d = dataclasses.asdict(config)
-    defaults = type(config)()
+    d, defaults = _flattened(config), _flattened(type(config)())
     for name in getattr(config, "later_fields", ()):
-        if d[name] == getattr(defaults, name):
+        if d[name] == defaults[name]:
             del d[name]
+    return d
+
+
+def _flattened(config: Any) -> dict[str, Any]:
+    """``config`` as a dict, the records it names in ``flat_fields`` merged into it."""
+    d = dataclasses.asdict(config)
+    for name in getattr(config, "flat_fields", ()):
+        record = d.pop(name)
+        if set(record) & set(d):
+            raise ValueError(f"{type(config).__name__}.{name} repeats a field name: {set(record) & set(d)}")
+        d.update(record)
     return d
 
 

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import ClassVar, NamedTuple
 
 import numpy as np
@@ -44,13 +44,13 @@ from peg_search.strategies.base import (
     SearchStrategy,
 )
 from peg_search.strategies.belief_model import GridBelief, MoveObservation
-from peg_search.strategies.belief_move import Move, line_spread
+from peg_search.strategies.belief_move import Move, MoveTuning, line_spread
 from peg_search.strategies.blind import PATH_END_GRACE
-from peg_search.strategies.footprint_model import PushResult, RimPoint, footprint_model
+from peg_search.strategies.footprint_model import ObservationTuning, PushResult, RimPoint, footprint_model
 from peg_search.strategies.polygon_model import BoxMoveObservation
 from peg_search.strategies.sweep import SweepPath
 from peg_search.strategies.tilt import tilt_angle
-from peg_search.strategies.tilt_detector import Push
+from peg_search.strategies.tilt_detector import Push, PushTuning
 from peg_search.validation import bounded, validate
 
 __all__ = ["MOVE", "PROBE", "SETTLE", "SWEEP", "BeliefConfig", "BeliefSearch"]
@@ -69,168 +69,84 @@ PROBE, SETTLE, MOVE, SWEEP = "Probe", "Settle", "Move", "Sweep"
 class BeliefConfig:
     """Parameters of the belief search (``docs/belief.md`` says how each was chosen or measured).
 
+    The quantities a user may set; the constants measured or tuned in the simulation are grouped
+    in :attr:`push`, :attr:`observation` and :attr:`move` (each documented where it is used).
+
     Attributes:
         force: Peak downward rim force of a push [N], at most 200 N (twice the boost's 100 N).
-        seat_time: Pressing at the centre before a push; the mean pose over its second half is the
-            reference the tilt is measured from [s].
         ramp_time: Rim force ramp from 0 to ``force`` [s], at most 10 s.
         hold_time: Time the peak force is held; a push without a tilt takes all of it [s], at most
             10 s (twelve pushes of 10 s would fill most of the paper's 150 s).
-        release_time: Rim force back to 0 while the roll and pitch stiffness rises, after a tilt [s].
-        flat_release_time: The same after a push that did not tilt (the peg is still flat) [s].
-        settle_time: Pressing at the centre after a push, before a Move [s].
-        rotational_stiffness: K_p on roll and pitch during a push [N m/rad].
-        rotational_damping: K_d about the tool x and y axes during a push [N m s/rad].
-        tilt_threshold: Filtered tilt from the reference that switches the tilt detector on [rad].
-        tilt_release: Filtered tilt below which the detector switches off again (hysteresis) [rad].
-        tilt_filter: Time constant of the detector's first-order filter of the tilt [s].
-        confirm_time: The detector must stay on this long for o_t; then the push is released early
-            [s].
-        fit_min_tilt: Only poses tilted at least this much enter the line fit [rad].
-        release_tilt: After o_t is confirmed the push goes on until the tilt reaches this and the
-            fit's offset standard deviation is below ``fit_offset_target`` [rad].
-        fit_offset_target: The tilt line's offset standard deviation that ends a tilting push [m].
-        extra_hold_time: A tilting push may hold this much longer than one without a tilt, until
-            the fit reaches ``fit_offset_target`` (with sensor noise) [s].
+        boost_force: Round pegs: the rim force a push ramps on to, over ``ramp_time``, once its hold
+            has ended with a tilt (the extra hold) that has not grown to ``push.grown_tilt`` and
+            whose line is fitted no better than ``push.fit_offset_target``: a tilt that the joints'
+            friction holds to half a degree grows until its line can be fitted. ``force`` turns it
+            off. Also the factor ``boost_force / force`` of ``escalate`` [N].
+        max_probes: Pushes allowed per approach before the harder round or the sweep [-], at most
+            1000 (a push takes about a second).
+        escalate: Whether pushes that tilted nothing on an approach (``max_probes`` of them) are
+            tried again from b_0 with the force raised by ``boost_force / force`` each time, up
+            to 200 N, before the sweep: the joints' friction can hold the peg flat against a
+            60 N push.
         grid_step: Spacing of the belief grid [m].
-        refine_step: Spacing of the fine grid the mode is found on [m].
         n_angles: Candidate rim angles for the next push, evenly spaced from ``first_angle`` [-].
         first_angle: The first candidate angle, about {W}'s z from +x [rad].
-        tilt_margin: s_0: how far past the chord a rim point must be for a tilt to be seen [m].
-        tilt_width: w: width of the tilt probability's step [m].
         lapse: lambda: probability that a push's outcome contradicts the geometry [-].
-        angle_floor: Floor of the tilt line's normal angle standard deviation [rad].
-        offset_floor: Floor of the tilt line's offset standard deviation [m].
-        offset_bias: Measured chord offset minus the two-circle model's [m].
-        outlier: Floor of the tilt line's Gaussian likelihood, for a fit gone wrong [-].
         move_confidence: b's mass within the drop radius of its mode needed to Move, else push [-].
-        retilt_confidence: A polygonal peg only: after a tilt from where the peg is, the P(o_i) that
-            suffices to Move (another tilt from there refits the same chord) [-].
         move_speed: Peak speed of a Move [m/s], at most
             :data:`~peg_search.strategies.base.MAX_PATH_SPEED` (0.1 m/s).
-        move_accel: Peak acceleration of a Move [m/s^2].
-        lead: The Move's command runs this far ahead of the stop point, for the friction lag of the
-            peg behind x_d [m].
-        stop_sigmas: A Move stops once the peg is past b's mode by this many of b's standard
-            deviations along the line [-].
-        dwell_time: Time at the stop before a Move counts as ending without a drop [s].
-        drop_fraction: rho / (R - r): the peg drops once its centre passes within this fraction of
-            the nominal radial clearance of the hole's centre [-].
-        drop_width: w of the no-drop likelihood [m].
-        miss: mu: probability that the peg passes within ``drop_radius`` without dropping [-].
-        rule_out: A hypothesis whose log-likelihood falls below this is ruled out; when all are,
-            the search fails [-].
-        max_probes: Pushes allowed per approach before the search fails [-], at most 1000 (a push
-            takes about a second).
-        pivot_angle: Round pegs: a tilted line within ``tilt_margin`` of the pushed rim point whose normal is
-            within this of the pushed radius is a pivot about the point, not a chord (o_s); any
-            line within half the margin is [rad].
-        max_offset_std: Round pegs: a tilt whose line's offset deviation is still above this when the push
-            ends, and that never reached ``grown_tilt``, may be none: the face turned by a fraction
-            of a degree about no line (settling on a plate that is not level, the joints' friction
-            giving way), or a small tilt into the hole. It is weighed as o_s with
-            ``unfounded_weight`` and as o_t with the rest [m].
-        grown_tilt: See ``max_offset_std``: a tilt that grew to this is into the hole, however
-            noisy its line (under joint-position noise a line is fitted to a millimetre only) [rad].
-        unfounded_weight: See ``max_offset_std`` [-].
-        reposition_gain: Round pegs: the peg goes back to the search start, before it pushes, when
-            the likeliest push from there is likelier to tilt than the likeliest from where it is
-            by at least this (a Move that missed can leave the peg where no push reaches what b
-            still holds); 1 never goes back [-].
+        sweep_speed: Path speed of the sweep of b's support that follows when the pushes allowed
+            are spent or every hypothesis is ruled out (:mod:`peg_search.strategies.sweep`),
+            instead of failing; 0 fails there. The default is the blind spiral's speed at its end
+            (0.8 rad/s x 20.5 mm), at which its drops are measured [m/s].
+        yaw_std: A polygonal peg only: the standard deviation of the hole's yaw about the peg's,
+            which the robot does not know. It widens the tilt line's likelihood and shrinks the
+            drop square (``docs/shapes.md``) [rad].
         keep_belief: Whether a re-approach after Reset (``--retries``) keeps b.
-        seat_max_time: Longest seat, from its start: it goes on past ``seat_time`` while the face
-            turns by more than ``seat_still`` within 0.2 s (``flush_seat`` only). Seats under
-            ``--preset realistic`` last up to about 1.5 s; under 2 ms of delay the face never comes
-            to rest [s].
-        seat_still: See ``seat_max_time`` [rad].
-        boost_force: Round pegs: the rim force a push ramps on to, over ``ramp_time``, once its hold
-            has ended with a tilt (the extra hold) that has not grown to ``grown_tilt`` and whose
-            line is fitted no better than ``fit_offset_target``: a tilt that the joints' friction
-            holds to half a degree grows until its line can be fitted. ``force`` turns it off [N].
-        seat_force: Downward force at the centre during a flush seat (at least the press force) [N].
-        seat_damping: K_d about the tool x and y axes during a flush seat [N m s/rad].
-        tare: Whether every command takes the free-air wrench of the approach off its feed-forward
-            (:func:`~peg_search.control.calibration.tared`; no effect with a perfect model and ideal
-            sensing, where it is zero, nor after the FSM's free-air calibration, which hands
-            the strategy a zero wrench once it has taken the real one off every command).
         flush_seat: Whether the seat before a push holds roll and pitch with the push's gains, so
             that the face settles flush on a plate that is not level before the reference pose is
             taken (with the press's stiff gains the face stays level and rests on the plate's
             uphill rim, and settling flush during the push reads as a tilt). Round pegs only: a
             square's or a rectangle's centre may lie off its support region, where a compliant
             seat tips the peg into the hole.
-        yaw_std: A polygonal peg only: the standard deviation of the hole's yaw about the peg's,
-            which the robot does not know. It widens the tilt line's likelihood and shrinks the
-            drop square (``docs/shapes.md``) [rad].
-        sweep_speed: Path speed of the sweep of b's support that follows when the pushes allowed
-            are spent or every hypothesis is ruled out (:mod:`peg_search.strategies.sweep`),
-            instead of failing; 0 fails there. The default is the blind spiral's speed at its end
-            (0.8 rad/s x 20.5 mm), at which its drops are measured [m/s].
-        escalate: Whether pushes that tilted nothing on an approach (``max_probes`` of them) are
-            tried again from b_0 with the force raised by ``boost_force / force`` each time, up
-            to 200 N, before the sweep: the joints' friction can hold the peg flat against a
-            60 N push.
+        tare: Whether every command takes the free-air wrench of the approach off its feed-forward
+            (:func:`~peg_search.control.calibration.tared`; no effect with a perfect model and ideal
+            sensing, where it is zero, nor after the FSM's free-air calibration, which hands
+            the strategy a zero wrench once it has taken the real one off every command).
+        push: The push's seat, gains, detector and fit
+            (:class:`~peg_search.strategies.tilt_detector.PushTuning`).
+        observation: The observation models' widths, floors and rules
+            (:class:`~peg_search.strategies.footprint_model.ObservationTuning`).
+        move: The Move's profile and stop, and the rules that decide it
+            (:class:`~peg_search.strategies.belief_move.MoveTuning`).
     """
 
     force: float = bounded(60.0, unit="N", low=0.0, high=MAX_PUSH_FORCE, low_open=True)
-    seat_time: float = bounded(0.15, unit="s", low=0.0)
     ramp_time: float = bounded(0.1, unit="s", low=0.0, high=10.0, low_open=True)
     hold_time: float = bounded(0.6, unit="s", low=0.0, high=10.0)
-    release_time: float = bounded(0.15, unit="s", low=0.0)
-    flat_release_time: float = bounded(0.1, unit="s", low=0.0)
-    settle_time: float = bounded(0.1, unit="s", low=0.0)
-    rotational_stiffness: float = bounded(4.0, unit="N m/rad", low=0.0, low_open=True)
-    rotational_damping: float = bounded(0.5, unit="N m s/rad", low=0.0)
-    tilt_threshold: float = bounded(math.radians(0.25), unit="rad", low=0.0, low_open=True)
-    tilt_release: float = bounded(math.radians(0.15), unit="rad", low=0.0)
-    tilt_filter: float = bounded(0.04, unit="s", low=0.0)
-    confirm_time: float = bounded(0.06, unit="s", low=0.0)
-    fit_min_tilt: float = bounded(math.radians(0.1), unit="rad", low=0.0)
-    release_tilt: float = bounded(math.radians(0.6), unit="rad", low=0.0)
-    fit_offset_target: float = bounded(0.00015, unit="m", low=0.0)
-    extra_hold_time: float = bounded(0.6, unit="s", low=0.0)
+    boost_force: float = bounded(100.0, unit="N", low=0.0, low_open=True)
+    max_probes: int = bounded(12, low=1, high=1000, integer=True)
+    escalate: bool = True
     grid_step: float = bounded(0.0003, unit="m", low=1e-5, high=0.002)
-    refine_step: float = bounded(0.00002, unit="m", low=1e-6, high=0.001)
     n_angles: int = bounded(48, low=1, high=720, integer=True)
     first_angle: float = bounded(0.0, unit="rad")
-    tilt_margin: float = bounded(0.0012, unit="m")
-    tilt_width: float = bounded(0.0003, unit="m", low=0.0, low_open=True)
     lapse: float = bounded(0.02, low=0.0, high=0.5, high_open=True)
-    angle_floor: float = bounded(math.radians(0.3), unit="rad", low=0.0, low_open=True)
-    offset_floor: float = bounded(0.00008, unit="m", low=0.0, low_open=True)
-    offset_bias: float = bounded(-0.00005, unit="m")
-    outlier: float = bounded(1e-3, low=0.0, high=1.0)
     move_confidence: float = bounded(0.5, low=0.0, high=1.0)
-    retilt_confidence: float = bounded(0.1, low=0.0, high=1.0)
     move_speed: float = bounded(0.04, unit="m/s", low=0.0, high=MAX_PATH_SPEED, low_open=True)
-    move_accel: float = bounded(0.3, unit="m/s^2", low=0.0, low_open=True)
-    lead: float = bounded(0.0015, unit="m", low=0.0)
-    stop_sigmas: float = bounded(2.0, low=0.0)
-    dwell_time: float = bounded(0.3, unit="s", low=0.0)
-    drop_fraction: float = bounded(0.6, low=0.0, high=1.0, low_open=True)
-    drop_width: float = bounded(0.00005, unit="m", low=0.0, low_open=True)
-    miss: float = bounded(0.05, low=0.0, high=1.0, low_open=True, high_open=True)
-    rule_out: float = bounded(-20.0, high=0.0, high_open=True)
-    max_probes: int = bounded(12, low=1, high=1000, integer=True)
-    pivot_angle: float = bounded(math.radians(15.0), unit="rad", low=0.0, high=math.pi)
-    max_offset_std: float = bounded(0.001, unit="m", low=0.0, low_open=True)
-    grown_tilt: float = bounded(math.radians(1.5), unit="rad", low=0.0)
-    unfounded_weight: float = bounded(0.5, low=0.0, high=1.0, high_open=True)
-    reposition_gain: float = bounded(0.2, low=0.0, high=1.0)
+    sweep_speed: float = bounded(0.016, unit="m/s", low=0.0, high=MAX_PATH_SPEED)
+    yaw_std: float = bounded(math.radians(1.0), unit="rad", low=0.0, high=math.radians(10.0))
     keep_belief: bool = True
     flush_seat: bool = True
     tare: bool = True
-    boost_force: float = bounded(100.0, unit="N", low=0.0, low_open=True)
-    seat_force: float = bounded(15.0, unit="N", low=0.0)
-    seat_max_time: float = bounded(3.0, unit="s", low=0.0)
-    seat_still: float = bounded(math.radians(0.02), unit="rad", low=0.0)
-    seat_damping: float = bounded(0.1, unit="N m s/rad", low=0.0)
-    yaw_std: float = bounded(math.radians(1.0), unit="rad", low=0.0, high=math.radians(10.0))
-    sweep_speed: float = bounded(0.016, unit="m/s", low=0.0, high=MAX_PATH_SPEED)
-    escalate: bool = True
+    push: PushTuning = field(default_factory=PushTuning)
+    observation: ObservationTuning = field(default_factory=ObservationTuning)
+    move: MoveTuning = field(default_factory=MoveTuning)
 
     #: Fields added after sweeps were stored: left out of a sweep's hash at their defaults.
     later_fields: ClassVar[tuple[str, ...]] = ("retilt_confidence", "yaw_std")
+    #: Fields whose records enter the hash flattened, each value under its own name (as when they
+    #: were this config's own fields).
+    flat_fields: ClassVar[tuple[str, ...]] = ("push", "observation", "move")
 
     def __post_init__(self) -> None:
         validate(self)
@@ -238,7 +154,7 @@ class BeliefConfig:
     @property
     def push_time(self) -> float:
         """Duration of a push without a tilt, seat to release [s]."""
-        return self.seat_time + self.ramp_time + self.hold_time + self.flat_release_time
+        return self.push.seat_time + self.ramp_time + self.hold_time + self.push.flat_release_time
 
     def rim_force(self, t: float, boosted: bool = False) -> float:
         """The rim force of a push ``t`` [s] after its seat ended, up to its release [N].
@@ -301,7 +217,7 @@ class BeliefSearch(SearchStrategy):
         self.context = context
         self.attempts += 1
         centre = context.position_start_in_world[:2].copy()
-        keep = c.keep_belief and self.belief is not None and self.belief.plausible(c.rule_out)
+        keep = c.keep_belief and self.belief is not None and self.belief.plausible(c.observation.rule_out)
         self._model = footprint_model(context, c)
         if not keep:
             self.belief = self._model.prior(centre)
@@ -321,18 +237,26 @@ class BeliefSearch(SearchStrategy):
         gains = context.press_gains
         self._tilt_gains = dataclasses.replace(
             gains,
-            stiffness_rotation=(c.rotational_stiffness, c.rotational_stiffness, gains.stiffness_rotation[2]),
+            stiffness_rotation=(
+                c.push.rotational_stiffness,
+                c.push.rotational_stiffness,
+                gains.stiffness_rotation[2],
+            ),
             damping_rotation_in_tool=(
-                c.rotational_damping,
-                c.rotational_damping,
+                c.push.rotational_damping,
+                c.push.rotational_damping,
                 gains.damping_rotation_in_tool[2],
             ),
         )
         self._flush = c.flush_seat and self._model.flush_seat
-        self._seat_force = max(context.press_force, c.seat_force) if self._flush else context.press_force
+        self._seat_force = max(context.press_force, c.push.seat_force) if self._flush else context.press_force
         self._seat_gains = dataclasses.replace(
             self._tilt_gains,
-            damping_rotation_in_tool=(c.seat_damping, c.seat_damping, gains.damping_rotation_in_tool[2]),
+            damping_rotation_in_tool=(
+                c.push.seat_damping,
+                c.push.seat_damping,
+                gains.damping_rotation_in_tool[2],
+            ),
         )
         self._decide(0.0)
 
@@ -388,7 +312,7 @@ class BeliefSearch(SearchStrategy):
         """The next action from b: Move when b is concentrated, else push where a tilt is likeliest."""
         c, belief = self.config, self.belief
         assert belief is not None
-        if not belief.plausible(c.rule_out):
+        if not belief.plausible(c.observation.rule_out):
             self._give_up(
                 f"belief empty: every hypothesis ruled out after {len(belief.observations)} observations",
                 time,
@@ -399,7 +323,7 @@ class BeliefSearch(SearchStrategy):
         if belief.observations:
             p_drop = self._drop_probability()
             if p_drop >= c.move_confidence or self._model.retilt(p_drop, self._tilted_here):
-                self._settle_until = time + c.settle_time
+                self._settle_until = time + c.push.settle_time
                 return
         if self._probes >= c.max_probes:
             self._give_up(f"no drop after {self._probes} pushes on this approach", time)
@@ -407,7 +331,7 @@ class BeliefSearch(SearchStrategy):
         rim = self._model.next_push(belief, self._peg_centre, self._start_xy, self._tilted_here)
         if rim is None:  # back to the search start first
             self._target = self._start_xy.copy()
-            self._settle_until = time + c.settle_time
+            self._settle_until = time + c.push.settle_time
             return
         self._probes += 1
         self._push = Push(rim.angle, time, rim.point_in_world)
@@ -469,7 +393,7 @@ class BeliefSearch(SearchStrategy):
         """The Move's line from ``start_xy`` through b's mode, and b along it (:func:`line_spread`)."""
         assert self.belief is not None and self._mode is not None
         return line_spread(
-            self.belief, self._mode, start_xy, self._model.drop_radius, self.config.stop_sigmas
+            self.belief, self._mode, start_xy, self._model.drop_radius, self.config.move.stop_sigmas
         )
 
     def _drop_probability(self) -> float:
@@ -490,13 +414,13 @@ class BeliefSearch(SearchStrategy):
         c, ctx = self.config, self.context
         push = self._push
         assert push is not None
-        t = time - push.t_start - c.seat_time
+        t = time - push.t_start - c.push.seat_time
         if t >= 0.0 and not push.referenced and self._flush and push.seat_goes_on(time, c):
             # The seat goes on while the face still turns (settling flush on a plate that is not
             # level): the push starts from a face at rest.
-            t = push.restart_seat(time, c.seat_time)
+            t = push.restart_seat(time, c.push.seat_time)
         if t < 0.0:
-            push.record_seat(kin, t, c.seat_time)
+            push.record_seat(kin, t, c.push.seat_time)
             seat = self._plate.press_at(self._peg_centre)
             if self._flush:  # compliant roll and pitch: the face settles flush on the plate
                 seat = dataclasses.replace(
@@ -515,7 +439,7 @@ class BeliefSearch(SearchStrategy):
         if push.t_release is None:
             release = -1.0
         else:
-            duration = c.release_time if push.tilted else c.flat_release_time
+            duration = c.push.release_time if push.tilted else c.push.flat_release_time
             release = (t - push.t_release) / duration if duration > 0 else 1.0
         if release >= 1.0:
             self._end_push(push, time, rim_in_world)
@@ -531,7 +455,7 @@ class BeliefSearch(SearchStrategy):
             # A tilt still small and poorly fitted when the hold ends: pushed harder. A small one
             # with a good line is the contact giving under the push, which more force would only
             # deepen.
-            push.boosted = push.peak < c.grown_tilt and push.fit().offset_std > c.fit_offset_target
+            push.boosted = push.peak < c.push.grown_tilt and push.fit().offset_std > c.push.fit_offset_target
         boosted = bool(push.boosted)
         peak = c.rim_force(push.t_release or 0.0, boosted)
         rim_force = peak * (1.0 - release) if releasing else c.rim_force(t, boosted)
@@ -568,7 +492,7 @@ class BeliefSearch(SearchStrategy):
         self._observe(observation, time)
         if observation.tilted and self._push is not None:
             # After a tilt the peg needs time to sit flat again before the next reference pose.
-            self._push.t_start += self.config.settle_time
+            self._push.t_start += self.config.push.settle_time
 
     def _gains_in_release(self, progress: float) -> ImpedanceGains:
         """Roll and pitch gains back from the push's to the press's, geometrically (as tilt's)."""
@@ -588,8 +512,8 @@ class BeliefSearch(SearchStrategy):
             self._target = None
         else:
             direction, spread, _ = self._line_spread(start)
-            stop = float((self._mode - start) @ direction) + c.stop_sigmas * spread
-        self._move = Move.along(time, start, direction, stop, c.lead, c.move_speed, c.move_accel)
+            stop = float((self._mode - start) @ direction) + c.move.stop_sigmas * spread
+        self._move = Move.along(time, start, direction, stop, c.move.lead, c.move_speed, c.move.move_accel)
 
     def _moving(self, time: float, kin: PegKinematics) -> SearchAction:
         move = self._move
@@ -597,7 +521,7 @@ class BeliefSearch(SearchStrategy):
         xy = kin.position_peg_in_world[:2]
         move.track(time, xy)
         if move.t_stopped is not None:
-            if time - move.t_stopped >= self.config.dwell_time:
+            if time - move.t_stopped >= self.config.move.dwell_time:
                 self._move = None
                 self._peg_centre = xy.copy()
                 self._tilted_here = False

@@ -13,8 +13,46 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from peg_search.strategies.belief_model import GridBelief
+from peg_search.validation import bounded, validate
 
-__all__ = ["Move", "line_spread"]
+__all__ = ["Move", "MoveTuning", "line_spread"]
+
+
+@dataclass(frozen=True)
+class MoveTuning:
+    """The Move's profile, stop and the rules that decide it: constants measured or tuned in the simulation.
+
+    Not knobs: each value was measured, tuned on the paper's grid or chosen, as the section in
+    brackets says (of ``docs/belief.md`` unless named). They enter a sweep's experiment hash under
+    their own names. The Move's speed and the confidence it needs are
+    :class:`~peg_search.strategies.belief.BeliefConfig`'s.
+
+    Attributes:
+        move_accel: Peak acceleration of a Move [m/s^2] ("The fastest Move that keeps the peg on
+            its line").
+        lead: The Move's command runs this far ahead of the stop point, for the friction lag of the
+            peg behind x_d [m] (mu F / k, about 1 mm: "Choosing the action").
+        stop_sigmas: A Move stops once the peg is past b's mode by this many of b's standard
+            deviations along the line [-] (chosen; the same).
+        dwell_time: Time at the stop before a Move counts as ending without a drop [s] (the same).
+        reposition_gain: Round pegs: the peg goes back to the search start, before it pushes, when
+            the likeliest push from there is likelier to tilt than the likeliest from where it is
+            by at least this (a Move that missed can leave the peg where no push reaches what b
+            still holds); 1 never goes back [-] (tuned on the realistic preset; the same).
+        retilt_confidence: A polygonal peg only: after a tilt from where the peg is, the P(o_i) that
+            suffices to Move (another tilt from there refits the same chord) [-]
+            (``docs/shapes.md``).
+    """
+
+    move_accel: float = bounded(0.3, unit="m/s^2", low=0.0, low_open=True)
+    lead: float = bounded(0.0015, unit="m", low=0.0)
+    stop_sigmas: float = bounded(2.0, low=0.0)
+    dwell_time: float = bounded(0.3, unit="s", low=0.0)
+    reposition_gain: float = bounded(0.2, low=0.0, high=1.0)
+    retilt_confidence: float = bounded(0.1, low=0.0, high=1.0)
+
+    def __post_init__(self) -> None:
+        validate(self)
 
 
 def line_spread(

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar, Generic, NamedTuple, Protocol, TypeVar
 
 import numpy as np
@@ -25,13 +26,74 @@ import numpy as np
 from peg_search.strategies.base import SearchContext
 from peg_search.strategies.belief_model import GridBelief, MoveObservation, Observation, TiltLine
 from peg_search.strategies.polygon_model import BoxMoveObservation
+from peg_search.validation import bounded, validate
 
 if TYPE_CHECKING:
     from peg_search.strategies.belief import BeliefConfig
 
-__all__ = ["FootprintModel", "PushResult", "RimPoint", "footprint_model"]
+__all__ = ["FootprintModel", "ObservationTuning", "PushResult", "RimPoint", "footprint_model"]
 
 B = TypeVar("B", bound=GridBelief)
+
+
+@dataclass(frozen=True)
+class ObservationTuning:
+    """The observation models' widths, floors and rules: constants measured or tuned in the simulation.
+
+    Not knobs: each value was measured, tuned on the paper's grid or chosen, as the section of
+    ``docs/belief.md`` in brackets says ("The observation models" unless named). They enter a
+    sweep's experiment hash under their own names. The lapse rate, the one a user may want to
+    widen, is :class:`~peg_search.strategies.belief.BeliefConfig`'s.
+
+    Attributes:
+        refine_step: Spacing of the fine grid the mode is found on [m].
+        tilt_margin: s_0: how far past the chord a rim point must be for a tilt to be seen [m]
+            (measured: the s whose tilt the detector confirms within the push's 0.7 s).
+        tilt_width: w: width of the tilt probability's step [m] (chosen).
+        angle_floor: Floor of the tilt line's normal angle standard deviation [rad] (tuned;
+            "The likelihoods against the simulation": 0.18 deg rms measured).
+        offset_floor: Floor of the tilt line's offset standard deviation [m] (the same: 0.049 mm
+            rms measured).
+        offset_bias: Measured chord offset minus the two-circle model's [m] (measured: -0.033 mm
+            mean over 16 displacements, "The likelihoods against the simulation").
+        outlier: Floor of the tilt line's Gaussian likelihood, for a fit gone wrong [-] (chosen: one
+            fit costs at most log(1e-3) and cannot empty b alone).
+        drop_fraction: rho / (R - r): the peg drops once its centre passes within this fraction of
+            the nominal radial clearance of the hole's centre [-] ("A Move without a drop").
+        drop_width: w of the no-drop likelihood [m] (the same).
+        miss: mu: probability that the peg passes within ``drop_radius`` without dropping [-] (the
+            same).
+        rule_out: A hypothesis whose log-likelihood falls below this is ruled out; when all are,
+            the pushes end [-] (chosen: e^-20 of the largest weight).
+        pivot_angle: Round pegs: a tilted line within ``tilt_margin`` of the pushed rim point whose
+            normal is within this of the pushed radius is a pivot about the point, not a chord
+            (o_s); any line within half the margin is [rad] ("The pivot rule").
+        max_offset_std: Round pegs: a tilt whose line's offset deviation is still above this when
+            the push ends, and that never reached ``PushTuning.grown_tilt``, may be none: the face
+            turned by a fraction of a degree about no line (settling on a plate that is not level,
+            the joints' friction giving way), or a small tilt into the hole. It is weighed as o_s
+            with ``unfounded_weight`` and as o_t with the rest [m] ("A rotation about no line":
+            the realistic preset's confirmed tilts).
+        unfounded_weight: See ``max_offset_std`` [-].
+    """
+
+    refine_step: float = bounded(0.00002, unit="m", low=1e-6, high=0.001)
+    tilt_margin: float = bounded(0.0012, unit="m")
+    tilt_width: float = bounded(0.0003, unit="m", low=0.0, low_open=True)
+    angle_floor: float = bounded(math.radians(0.3), unit="rad", low=0.0, low_open=True)
+    offset_floor: float = bounded(0.00008, unit="m", low=0.0, low_open=True)
+    offset_bias: float = bounded(-0.00005, unit="m")
+    outlier: float = bounded(1e-3, low=0.0, high=1.0)
+    drop_fraction: float = bounded(0.6, low=0.0, high=1.0, low_open=True)
+    drop_width: float = bounded(0.00005, unit="m", low=0.0, low_open=True)
+    miss: float = bounded(0.05, low=0.0, high=1.0, low_open=True, high_open=True)
+    rule_out: float = bounded(-20.0, high=0.0, high_open=True)
+    pivot_angle: float = bounded(math.radians(15.0), unit="rad", low=0.0, high=math.pi)
+    max_offset_std: float = bounded(0.001, unit="m", low=0.0, low_open=True)
+    unfounded_weight: float = bounded(0.5, low=0.0, high=1.0, high_open=True)
+
+    def __post_init__(self) -> None:
+        validate(self)
 
 
 class RimPoint(NamedTuple):
@@ -112,12 +174,22 @@ class FootprintModel(ABC, Generic[B]):
     def move_observation(self, path_xy_in_world: np.ndarray) -> MoveObservation | BoxMoveObservation:
         """A Move along ``path_xy_in_world`` [m], shape (m, 2), that ended without a drop."""
         c = self.config
-        return self.move_type(path_xy_in_world, self.drop_radius, c.drop_width, c.miss)
+        return self.move_type(
+            path_xy_in_world, self.drop_radius, c.observation.drop_width, c.observation.miss
+        )
 
     def _push_terms(self) -> tuple[float, float, float, float, float, float, float]:
         """The push likelihood's terms shared by every shape: s_0, w, lambda, the floors, beta, epsilon."""
         c = self.config
-        return (c.tilt_margin, c.tilt_width, c.lapse, c.angle_floor, c.offset_floor, c.offset_bias, c.outlier)
+        return (
+            c.observation.tilt_margin,
+            c.observation.tilt_width,
+            c.lapse,
+            c.observation.angle_floor,
+            c.observation.offset_floor,
+            c.observation.offset_bias,
+            c.observation.outlier,
+        )
 
     @staticmethod
     def _inside(line: TiltLine, push: RimPoint) -> float:

@@ -65,14 +65,16 @@ class PolygonFootprint(FootprintModel[FootprintBelief]):
         (ax, ay), (bx, by) = peg.half_size_xy, hole.half_size_xy
         cos, sin = math.cos(c.yaw_std), math.sin(c.yaw_std)
         half_clearance = min(bx - ax * cos - ay * sin, by - ay * cos - ax * sin)
-        super().__init__(context, config, c.drop_fraction * half_clearance)
+        super().__init__(context, config, c.observation.drop_fraction * half_clearance)
         self.peg, self.hole = peg, hole
         self._points_in_peg = boundary_points(peg.vertices_xy, c.n_angles, c.first_angle / (2.0 * math.pi))
 
     def prior(self, centre_xy_in_world: np.ndarray) -> FootprintBelief:
         """b_0 uniform where P about c_0 and H overlap partly."""
         c = self.config
-        return FootprintBelief.over(centre_xy_in_world, self.peg, self.hole, c.grid_step, c.refine_step)
+        return FootprintBelief.over(
+            centre_xy_in_world, self.peg, self.hole, c.grid_step, c.observation.refine_step
+        )
 
     def drop_target(self, belief: FootprintBelief) -> np.ndarray:
         """The point whose drop square holds the most of b (:meth:`FootprintBelief.drop_target`)."""
@@ -95,7 +97,7 @@ class PolygonFootprint(FootprintModel[FootprintBelief]):
         """
         c, points = self.config, self._points_in_peg
         w, p, _ = belief.push_tilt_probabilities(
-            peg_centre_xy_in_world, points, c.tilt_margin, c.tilt_width, c.lapse
+            peg_centre_xy_in_world, points, c.observation.tilt_margin, c.observation.tilt_width, c.lapse
         )
         p_tilt = np.clip(w @ p, 1e-12, 1.0 - 1e-12)
         score = -(p_tilt * np.log(p_tilt) + (1.0 - p_tilt) * np.log(1.0 - p_tilt)) if tilted_here else p_tilt
@@ -107,7 +109,7 @@ class PolygonFootprint(FootprintModel[FootprintBelief]):
     ) -> PolygonPushObservation:
         """o_s or o_t; a line within s_0 / 2 of the pushed point (or beyond it) is a pivot about it: o_s."""
         c = self.config
-        if line is not None and self._inside(line, push) <= 0.5 * c.tilt_margin:
+        if line is not None and self._inside(line, push) <= 0.5 * c.observation.tilt_margin:
             line = None
         point = push.point_in_world[:2].copy()
         return PolygonPushObservation(
@@ -116,4 +118,4 @@ class PolygonFootprint(FootprintModel[FootprintBelief]):
 
     def retilt(self, p_drop: float, tilted_here: bool) -> bool:
         """After a tilt from here, a Move with P(o_i) of ``retilt_confidence`` or more (another tilt refits that line)."""
-        return tilted_here and p_drop >= self.config.retilt_confidence
+        return tilted_here and p_drop >= self.config.move.retilt_confidence

@@ -36,7 +36,9 @@ class RoundFootprint(FootprintModel[GridBelief]):
     move_type = MoveObservation
 
     def __init__(self, context: SearchContext, config: BeliefConfig) -> None:
-        super().__init__(context, config, config.drop_fraction * (context.hole_radius - context.peg_radius))
+        super().__init__(
+            context, config, config.observation.drop_fraction * (context.hole_radius - context.peg_radius)
+        )
         c = config
         self._angles = c.first_angle + 2.0 * math.pi * np.arange(c.n_angles) / c.n_angles
 
@@ -44,7 +46,7 @@ class RoundFootprint(FootprintModel[GridBelief]):
         """b_0 uniform on the annulus :math:`R - r < |h - c_0| < R + r`."""
         c, ctx = self.config, self.context
         radii = (ctx.hole_radius - ctx.peg_radius, ctx.hole_radius + ctx.peg_radius)
-        return GridBelief(centre_xy_in_world, *radii, c.grid_step, c.refine_step)
+        return GridBelief(centre_xy_in_world, *radii, c.grid_step, c.observation.refine_step)
 
     def drop_target(self, belief: GridBelief) -> np.ndarray:
         """The mode of b."""
@@ -65,12 +67,19 @@ class RoundFootprint(FootprintModel[GridBelief]):
         c, ctx, angles = self.config, self.context, self._angles
         if not belief.observations:
             return self._rim(float(angles[0]))
-        terms = (angles, ctx.peg_radius, ctx.hole_radius, c.tilt_margin, c.tilt_width, c.lapse)
+        terms = (
+            angles,
+            ctx.peg_radius,
+            ctx.hole_radius,
+            c.observation.tilt_margin,
+            c.observation.tilt_width,
+            c.lapse,
+        )
         p_tilt = belief.tilt_probabilities(peg_centre_xy_in_world, *terms)
         away = float(np.linalg.norm(peg_centre_xy_in_world - start_xy_in_world)) > belief.step
-        if c.reposition_gain < 1.0 and away:
+        if c.move.reposition_gain < 1.0 and away:
             p_start = belief.tilt_probabilities(start_xy_in_world, *terms)
-            if float(p_start.max()) >= float(p_tilt.max()) + c.reposition_gain:
+            if float(p_start.max()) >= float(p_tilt.max()) + c.move.reposition_gain:
                 return None
         return self._rim(float(angles[int(np.argmax(p_tilt))]))
 
@@ -90,10 +99,15 @@ class RoundFootprint(FootprintModel[GridBelief]):
         flat_weight = 0.0
         if line is not None:
             inside = self._inside(line, push)
-            square = abs(math.remainder(line.normal_angle - push.angle, 2.0 * math.pi)) <= c.pivot_angle
-            pivot = inside <= 0.5 * c.tilt_margin or (square and inside <= c.tilt_margin)
-            if not pivot and line.offset_std > c.max_offset_std and peak < c.grown_tilt:
-                flat_weight = c.unfounded_weight
+            square = (
+                abs(math.remainder(line.normal_angle - push.angle, 2.0 * math.pi))
+                <= c.observation.pivot_angle
+            )
+            pivot = inside <= 0.5 * c.observation.tilt_margin or (
+                square and inside <= c.observation.tilt_margin
+            )
+            if not pivot and line.offset_std > c.observation.max_offset_std and peak < c.push.grown_tilt:
+                flat_weight = c.observation.unfounded_weight
             if pivot:
                 line = None
         return PushObservation(

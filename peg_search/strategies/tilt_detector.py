@@ -20,16 +20,86 @@ import numpy as np
 from peg_search.control.dynamics import PegKinematics
 from peg_search.strategies.belief_model import TiltLine, fit_tilt_line
 from peg_search.strategies.tilt import tilt_angle
+from peg_search.validation import bounded, validate
 
 if TYPE_CHECKING:
     from peg_search.strategies.belief import BeliefConfig
 
-__all__ = ["FSM_PERIOD", "STILL_TICKS", "Push", "mean_rotation"]
+__all__ = ["FSM_PERIOD", "STILL_TICKS", "Push", "PushTuning", "mean_rotation"]
 
 #: The strategy's tick, the FSM's 50 Hz [s].
 FSM_PERIOD = 0.02
 #: FSM ticks over which the seat's face must have stopped turning (0.2 s at 50 Hz) [-].
 STILL_TICKS = 10
+
+
+@dataclass(frozen=True)
+class PushTuning:
+    """The push's seat, gains, detector and fit: constants measured or tuned in the simulation.
+
+    Not knobs: each value was measured, tuned on the paper's grid or chosen, as the section of
+    ``docs/belief.md`` in brackets says (the detector's thresholds and times: "The tilt
+    detector" and "The shortest push that tilts reliably"). They enter a sweep's experiment hash under their own names, so
+    that a store is never resumed with other values. The push's force, ramp and hold are
+    :class:`~peg_search.strategies.belief.BeliefConfig`'s.
+
+    Attributes:
+        seat_time: Pressing at the centre before a push; the mean pose over its second half is the
+            reference the tilt is measured from [s] (chosen; "The tilt detector").
+        release_time: Rim force back to 0 while the roll and pitch stiffness rises, after a tilt [s]
+            (as the paper's tilt search releases).
+        flat_release_time: The same after a push that did not tilt (the peg is still flat) [s].
+        settle_time: Pressing at the centre after a push, before a Move [s].
+        rotational_stiffness: K_p on roll and pitch during a push [N m/rad] ("Off the ideal world").
+        rotational_damping: K_d about the tool x and y axes during a push [N m s/rad] (the same).
+        tilt_threshold: Filtered tilt from the reference that switches the tilt detector on [rad]
+            (measured: pushes that do not tilt stay at 0.21 deg or less, "The tilt detector").
+        tilt_release: Filtered tilt below which the detector switches off again (hysteresis) [rad].
+        tilt_filter: Time constant of the detector's first-order filter of the tilt [s].
+        confirm_time: The detector must stay on this long for o_t; then the push is released early
+            [s].
+        fit_min_tilt: Only poses tilted at least this much enter the line fit [rad].
+        release_tilt: After o_t is confirmed the push goes on until the tilt reaches this and the
+            fit's offset standard deviation is below ``fit_offset_target`` [rad].
+        fit_offset_target: The tilt line's offset standard deviation that ends a tilting push [m].
+        extra_hold_time: A tilting push may hold this much longer than one without a tilt, until
+            the fit reaches ``fit_offset_target`` (with sensor noise) [s].
+        grown_tilt: A tilt that grew to this is into the hole, however noisy its line (under
+            joint-position noise a line is fitted to a millimetre only); one that did not, with a
+            poor line, is pushed harder (``BeliefConfig.boost_force``) and may be none
+            (``ObservationTuning.max_offset_std``) [rad] ("A rotation about no line").
+        seat_force: Downward force at the centre during a flush seat (at least the press force) [N]
+            ("Off the ideal world").
+        seat_max_time: Longest seat, from its start: it goes on past ``seat_time`` while the face
+            turns by more than ``seat_still`` within 0.2 s (``flush_seat`` only). Seats under
+            ``--preset realistic`` last up to about 1.5 s; under 2 ms of delay the face never comes
+            to rest [s] ("The seat's bound").
+        seat_still: See ``seat_max_time`` [rad].
+        seat_damping: K_d about the tool x and y axes during a flush seat [N m s/rad].
+    """
+
+    seat_time: float = bounded(0.15, unit="s", low=0.0)
+    release_time: float = bounded(0.15, unit="s", low=0.0)
+    flat_release_time: float = bounded(0.1, unit="s", low=0.0)
+    settle_time: float = bounded(0.1, unit="s", low=0.0)
+    rotational_stiffness: float = bounded(4.0, unit="N m/rad", low=0.0, low_open=True)
+    rotational_damping: float = bounded(0.5, unit="N m s/rad", low=0.0)
+    tilt_threshold: float = bounded(math.radians(0.25), unit="rad", low=0.0, low_open=True)
+    tilt_release: float = bounded(math.radians(0.15), unit="rad", low=0.0)
+    tilt_filter: float = bounded(0.04, unit="s", low=0.0)
+    confirm_time: float = bounded(0.06, unit="s", low=0.0)
+    fit_min_tilt: float = bounded(math.radians(0.1), unit="rad", low=0.0)
+    release_tilt: float = bounded(math.radians(0.6), unit="rad", low=0.0)
+    fit_offset_target: float = bounded(0.00015, unit="m", low=0.0)
+    extra_hold_time: float = bounded(0.6, unit="s", low=0.0)
+    grown_tilt: float = bounded(math.radians(1.5), unit="rad", low=0.0)
+    seat_force: float = bounded(15.0, unit="N", low=0.0)
+    seat_max_time: float = bounded(3.0, unit="s", low=0.0)
+    seat_still: float = bounded(math.radians(0.02), unit="rad", low=0.0)
+    seat_damping: float = bounded(0.1, unit="N m s/rad", low=0.0)
+
+    def __post_init__(self) -> None:
+        validate(self)
 
 
 def mean_rotation(rotations: list[np.ndarray]) -> np.ndarray:
@@ -100,10 +170,13 @@ class Push:
         :data:`STILL_TICKS` ticks, up to ``seat_max_time`` from its start.
         """
         seat_start = self.t_start if self.seat_start is None else self.seat_start
-        if time - seat_start >= config.seat_max_time:
+        if time - seat_start >= config.push.seat_max_time:
             return False
         recent = self.rotations_seat[-STILL_TICKS:]
-        return len(recent) < STILL_TICKS or max(tilt_angle(r, recent[-1]) for r in recent) > config.seat_still
+        return (
+            len(recent) < STILL_TICKS
+            or max(tilt_angle(r, recent[-1]) for r in recent) > config.push.seat_still
+        )
 
     def restart_seat(self, time: float, seat_time: float) -> float:
         """The seat goes on for ``seat_time`` [s] from ``time``, on its last still ticks' poses.
@@ -148,12 +221,12 @@ class Push:
         """
         c = config
         self.detect(t, kin, c)
-        if self.tilted and self.filtered >= c.release_tilt and self.line is None:
+        if self.tilted and self.filtered >= c.push.release_tilt and self.line is None:
             self.line = self.fit()
         if self.line is not None and len(self.positions) > self.line.n_poses + 4:
             self.line = self.fit()  # refit every fifth tick
-        enough = self.line is not None and self.line.offset_std <= c.fit_offset_target
-        done = t >= c.ramp_time + c.hold_time + (c.extra_hold_time if self.tilted else 0.0)
+        enough = self.line is not None and self.line.offset_std <= c.push.fit_offset_target
+        done = t >= c.ramp_time + c.hold_time + (c.push.extra_hold_time if self.tilted else 0.0)
         if enough or done:
             self.t_release = t
 
@@ -172,23 +245,23 @@ class Push:
         c = config
         rim_in_world = self.point_in_world
         angle = tilt_angle(self.rotation_reference, kin.rotation_peg_to_world)
-        alpha = 1.0 if c.tilt_filter <= 0.0 else 1.0 - math.exp(-FSM_PERIOD / c.tilt_filter)
+        alpha = 1.0 if c.push.tilt_filter <= 0.0 else 1.0 - math.exp(-FSM_PERIOD / c.push.tilt_filter)
         self.filtered += alpha * (angle - self.filtered)
         delta = kin.rotation_peg_to_world @ self.rotation_reference.T
-        rim_down = (delta @ rim_in_world)[2] < rim_in_world[2] - 0.5 * math.sin(c.tilt_threshold) * (
+        rim_down = (delta @ rim_in_world)[2] < rim_in_world[2] - 0.5 * math.sin(c.push.tilt_threshold) * (
             np.linalg.norm(rim_in_world)
         )
         if rim_down:
             self.peak = max(self.peak, self.filtered)
-        if angle >= c.fit_min_tilt and rim_down:
+        if angle >= c.push.fit_min_tilt and rim_down:
             self.positions.append(kin.position_peg_in_world.copy())
             self.rotations.append(kin.rotation_peg_to_world.copy())
-        if not self.on and self.filtered >= c.tilt_threshold and rim_down:
+        if not self.on and self.filtered >= c.push.tilt_threshold and rim_down:
             self.on, self.on_since = True, t
-        elif self.on and (self.filtered < c.tilt_release or not rim_down):
+        elif self.on and (self.filtered < c.push.tilt_release or not rim_down):
             self.on, self.on_since = False, math.inf
         self.tilted = self.tilted or (
-            self.on and t - self.on_since >= c.confirm_time and len(self.positions) >= 4
+            self.on and t - self.on_since >= c.push.confirm_time and len(self.positions) >= 4
         )
 
     def fit(self) -> TiltLine:
