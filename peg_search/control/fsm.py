@@ -9,6 +9,7 @@ remain (default 0, as in the paper). Every transition reads only the propriocept
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, field
 from enum import StrEnum
 
@@ -63,6 +64,16 @@ PRESS_GAINS = ImpedanceGains(stiffness_translation=(2000.0, 2000.0, 0.0))
 #: Insert counts as going deeper once {P} has sunk this much past its deepest so far: a wedged
 #: peg creeps by a tenth of a millimetre a second, a free one sinks 30 mm in 0.4 s [m].
 INSERT_PROGRESS = 0.0005
+#: Search ticks before a drop whose highest {P} is the plate's top where the peg dropped (0.3 s at
+#: 50 Hz: a level peg pressed at 5 N sinks into the hole over some 0.15 s before the drop's
+#: threshold, and a Move at 40 mm/s down a 3 deg slope descends 0.6 mm over the window, within
+#: the 1 mm between the FSM's own depth margin and the truth's) [-].
+LOCAL_SURFACE_TICKS = 15
+#: Insert's depth counts from the plate's top where the peg dropped instead of where the Approach
+#: found it when the two differ by more than this: a plate that is not level (3 deg over 15 mm:
+#: 0.8 mm). On a level plate they agree to micrometres, and the realistic preset's 0.5 deg gives at
+#: most 0.13 mm over the grid, so that neither changes [m].
+LOCAL_SURFACE_TOLERANCE = 0.0002
 #: Gains while inserting: laterally compliant so that the hole's wall can centre the peg.
 INSERT_GAINS = ImpedanceGains(
     stiffness_translation=(300.0, 300.0, 0.0), damping_translation=(60.0, 60.0, 120.0)
@@ -209,6 +220,7 @@ class InsertionFsm:
             self._z_contact = float("nan")  # the measured surface this Approach leads to [m]
             self._settle_heights: list[float] = []
             self._drop_threshold = self.config.drop_depth
+            self._recent_heights: deque[float] = deque(maxlen=LOCAL_SURFACE_TICKS)  # {P}'s in Search [m]
             self._free_forces: list[float] = []  # upward force at {P} in free air [N]
             self._calibrator = FreeAirCalibrator()  # the free-air window's samples
             #: The free-air calibration of this Approach, once its window closed (None before).
@@ -427,6 +439,7 @@ class InsertionFsm:
     def _search(self, time: float, obs: Observation, kin: PegKinematics) -> Command:
         if self._dropped(kin):
             return self._begin_insert(time, kin)
+        self._recent_heights.append(float(kin.position_peg_in_world[2]))
         action = self.strategy.step(time - self._search_t0, obs, kin)
         if action.failure is not None:
             self.fail(action.failure, time)
@@ -441,6 +454,7 @@ class InsertionFsm:
         return kin.position_peg_in_world[2] < self._z_contact - self._drop_threshold
 
     def _begin_insert(self, time: float, kin: PegKinematics) -> Command:
+        self._insert_top = self._local_surface()
         self._insert_xy = kin.position_peg_in_world[:2].copy()
         self._insert_deepest, self._insert_deeper_at = -math.inf, time
         self._insert_rpy = PEG_DOWN_RPY
@@ -448,9 +462,21 @@ class InsertionFsm:
         self._enter(State.INSERT, time)
         return self._insert(time, kin)
 
+    def _local_surface(self) -> float:
+        """The plate's top where the peg dropped, which Insert's depth counts from [m].
+
+        The highest {P} of the last :data:`LOCAL_SURFACE_TICKS` Search ticks before the drop, where
+        it differs from the surface the Approach found by more than
+        :data:`LOCAL_SURFACE_TOLERANCE` (a plate that is not level); else that surface.
+        """
+        if not self._recent_heights:
+            return self._z_contact
+        local = max(self._recent_heights)
+        return local if abs(local - self._z_contact) > LOCAL_SURFACE_TOLERANCE else self._z_contact
+
     def _insert(self, time: float, kin: PegKinematics) -> Command:
         c = self.config
-        depth = self._z_contact - kin.position_peg_in_world[2]
+        depth = self._insert_top - kin.position_peg_in_world[2]
         if depth >= self.hole_depth - c.insert_margin:
             self.reason = "fully inserted" + (
                 " (aligned at start: no search needed)" if self.aligned_at_start else ""
