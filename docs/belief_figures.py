@@ -9,7 +9,9 @@ Sections: push (time to a confirmed tilt against s, for three ramps), move (the 
 against speed), likelihood (the fitted tilt line against the model), cost (the strategy's time per
 tick), shape-cost and shape-likelihood (the same two on the square and rectangular pegs), loop
 (the trial loop against bare ``mj_step``), tilts (what a confirmed tilt looks like, ideal and
-under the realistic preset). The full sweeps of ``docs/belief.md`` are
+under the realistic preset), calibration (how often b's credible regions hold the truth, and
+the tilt line's z-scores, on a calibration set of draws of its own), ablation (each component off
+in turn, under the realistic preset, on held-out draws). The full sweeps of ``docs/belief.md`` are
 ``peg-search sweep`` commands; they are not repeated here. The trials are
 :class:`peg_search.experiment.trial.TrialRunner` with default settings unless the line says
 otherwise; the truth (the hole's position) is read only here, to score what the strategy did.
@@ -17,18 +19,23 @@ otherwise; the truth (the hole's position) is read only here, to score what the 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from peg_search.control.dynamics import ControllerModel
 from peg_search.experiment.bench import run_benchmark
-from peg_search.experiment.conditions import preset
-from peg_search.experiment.trial import TrialConfig, TrialRunner
-from peg_search.sim.config import SceneConfig
+from peg_search.experiment.conditions import Conditions, preset
+from peg_search.experiment.displacements import random_displacements
+from peg_search.experiment.sweep import PAPER_DR_RANGE_MM
+from peg_search.experiment.trial import TrialConfig, TrialRunner, run_trial
+from peg_search.sim.config import SceneConfig, WorldConditions
 from peg_search.strategies import BeliefConfig, BeliefSearch
 from peg_search.strategies.belief_model import MoveObservation, PushObservation, chord_offset
 from peg_search.strategies.belief_move import MoveTuning
@@ -340,8 +347,181 @@ def tilts() -> None:
                       f"offset deviation {rows[:, 2].min():.2f}-{rows[:, 2].max():.2f} mm")  # fmt: skip
 
 
+#: The calibration set's seed: draws of their own, disjoint from the paper's grid, the study
+#: subgrid and the held-out set (``--grid-seed 2026``), none of which the calibration reads.
+CALIBRATION_SEED = 7
+#: Credible levels the coverage is read at [-].
+LEVELS = (0.5, 0.9)
+
+
+def _truth_rank(belief: Any, hole_xy: np.ndarray) -> float:
+    """u: b's mass on the cells likelier than the truth's (the truth's highest-density level) [-].
+
+    For a calibrated b, u is uniform on [0, 1]: the truth lies in the 90 % credible region (the
+    likeliest cells that hold 90 % of b) nine times in ten.
+    """
+    w = belief.weights()
+    nearest = int(np.argmin(np.linalg.norm(belief.points_xy_in_world - hole_xy, axis=1)))
+    return float(w[w > w[nearest]].sum() + 0.5 * w[w == w[nearest]].sum())  # ties: their midpoint
+
+
+def _calibration_trial(trial: TrialConfig) -> tuple[list[tuple[str, float]], list[tuple[float, float]]]:
+    """One trial's truth ranks after each update (by what was observed) and its tilts' z-scores."""
+    runner = TrialRunner(trial)
+    while not runner.tick():
+        pass
+    strategy = runner.strategy
+    assert isinstance(strategy, BeliefSearch)
+    hole = np.array(trial.scene.hole_position[:2])
+    belief = strategy.belief
+    if belief is None:  # aligned at the start: nothing searched
+        return [], []
+    replay = dataclasses.replace(belief)  # the same grid, b_0 again
+    ranks, scores = [], []
+    for observation in belief.observations:
+        replay.update(observation)
+        kind = (
+            "move" if isinstance(observation, MoveObservation) else "tilt" if observation.tilted else "flat"
+        )
+        ranks.append((kind, _truth_rank(replay, hole)))
+        if isinstance(observation, PushObservation) and observation.line is not None:
+            v = hole - observation.peg_centre_xy_in_world
+            sigma_angle, sigma_offset = observation.sigmas()
+            predicted = (
+                float(chord_offset(np.array(float(np.linalg.norm(v))), R_PEG, R_HOLE))
+                + observation.offset_bias
+            )
+            angle = math.remainder(observation.line.normal_angle - math.atan2(v[1], v[0]), math.tau)
+            scores.append((angle / sigma_angle, (observation.line.offset - predicted) / sigma_offset))
+    return ranks, scores
+
+
+def calibration(n: int = 40) -> None:
+    """How often b's credible regions hold the truth, and the tilt line's z-scores (calibration set).
+
+    ``n`` draws of the calibration set (:data:`CALIBRATION_SEED`), each trial in every world; after every update of b, the truth's rank :func:`_truth_rank`;
+    for every tilt, the fitted line's angle and offset against the two-circle chord at the true v,
+    in the observation's own standard deviations. Four worlds: ideal, the realistic preset, and two
+    where b empties (a contact time constant of 0.02 s; a 5 % model error with the ideal tau_ext,
+    ``docs/robustness.md``). Writes ``docs/figures/belief_calibration.png``.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    draws = random_displacements(
+        CALIBRATION_SEED, n, PAPER_DR_RANGE_MM[0] * 1e-3, PAPER_DR_RANGE_MM[1] * 1e-3
+    )
+    ideal = preset("ideal")
+    worlds = {
+        "ideal": (ideal.conditions, ideal.noise),
+        "realistic": (preset("realistic").conditions, preset("realistic").noise),
+        "contact 0.02 s": (Conditions(world=WorldConditions(contact_timeconst=0.02)), ideal.noise),
+        "model error 5 %": (Conditions(model=ControllerModel(mass_error=0.05)), ideal.noise),
+    }
+    fig, (ax_cov, ax_z) = plt.subplots(1, 2, figsize=(10, 4.2))
+    levels = np.linspace(0.0, 1.0, 101)
+    for (name, world), colour in zip(worlds.items(), ("C0", "C3", "C2", "C1"), strict=True):
+        ranks: list[tuple[str, float]] = []
+        scores: list[tuple[float, float]] = []
+        for d in draws:
+            r, z = _calibration_trial(TrialConfig(method="belief", dr=d.dr, theta=d.theta, seed=d.seed,
+                                                  conditions=world[0], noise=world[1]))  # fmt: skip
+            ranks += r
+            scores += z
+        u = np.array([rank for _, rank in ranks])
+        ax_cov.plot(levels, [(u <= a).mean() for a in levels], colour, label=f"{name} ({len(u)} updates)")
+        cover = ", ".join(f"{int(a * 100)} % region holds it {(u <= a).mean():.2f}" for a in LEVELS)
+        by_kind = "; ".join(
+            f"after {kind} ({sum(k == kind for k, _ in ranks)}): 90 % {np.mean([r <= 0.9 for k, r in ranks if k == kind]):.2f}"
+            for kind in ("flat", "tilt", "move") if any(k == kind for k, _ in ranks)
+        )  # fmt: skip
+        print(f"calibration: {name}: n={n} trials, {len(u)} updates: {cover}; {by_kind}")
+        if scores:
+            z = np.array(scores)
+            inside = (np.abs(z) <= 1.645).mean(axis=0)
+            print(f"calibration: {name}: {len(z)} tilts: within +-1.645 (90 %): angle {inside[0]:.2f}, offset "
+                  f"{inside[1]:.2f}; median |z| angle {np.median(np.abs(z[:, 0])):.2f}, offset "
+                  f"{np.median(np.abs(z[:, 1])):.2f} (0.67 if calibrated); |z| > 5 (outliers): angle "
+                  f"{(np.abs(z[:, 0]) > 5).mean():.2f}, offset {(np.abs(z[:, 1]) > 5).mean():.2f}")  # fmt: skip
+            bins = np.linspace(-5, 5, 41)
+            ax_z.hist(np.clip(z[:, 1], -5, 5), bins, density=True, histtype="step", color=colour,
+                      label=f"{name}: offset z ({len(z)} tilts)")  # fmt: skip
+            ax_z.hist(np.clip(z[:, 0], -5, 5), bins, density=True, histtype="step", color=colour, linestyle=":",
+                      label=f"{name}: angle z")  # fmt: skip
+    ax_cov.plot([0, 1], [0, 1], "k--", linewidth=0.8, label="calibrated")
+    ax_cov.set(xlabel="credible level of b's region [-]", ylabel="how often it holds the true hole [-]",
+               title="b's credible regions (after every update)")  # fmt: skip
+    ax_cov.legend(fontsize=8)
+    x = np.linspace(-5, 5, 201)
+    ax_z.plot(x, np.exp(-0.5 * x**2) / math.sqrt(2 * math.pi), "k--", linewidth=0.8, label="N(0, 1)")
+    ax_z.set(xlabel="(fitted - chord at the true v) / sigma [-], clipped to +-5", ylabel="density",
+             title="the tilt line against its likelihood")  # fmt: skip
+    ax_z.legend(fontsize=7)
+    fig.suptitle(f"belief, round 20 mm peg, 1 mm clearance, iiwa14: {n} calibration draws (seed {CALIBRATION_SEED}), "
+                 "four worlds", fontsize=9)  # fmt: skip
+    fig.tight_layout()
+    out = Path(__file__).parent / "figures" / "belief_calibration.png"
+    fig.savefig(out, dpi=110)
+    print(f"calibration: wrote {out}")
+
+
+#: The project's held-out set (``--grid random --grid-seed 2026``); the ablation reads its first draws.
+HELD_OUT_SEED = 2026
+
+
+def _ablations() -> dict[str, BeliefConfig]:
+    """Belief with each component off in turn (the full search first).
+
+    Left out: the tare and ``keep_belief``, which do nothing here (after the FSM's free-air
+    calibration the tare takes off a zero wrench; no trial retries by default), and the pivot
+    rule, whose margin is also the tilt probability's s_0 (no switch turns off the one alone).
+    """
+    full = BeliefConfig()
+    return {
+        "full": full,
+        "no flush seat (seat held level)": dataclasses.replace(full, flush_seat=False),
+        "no harder round (escalate off)": dataclasses.replace(full, escalate=False),
+        "no sweep of b's support": dataclasses.replace(full, sweep_speed=0.0),
+        "no boost of a held tilt": dataclasses.replace(full, boost_force=full.force),
+        "no going back to the start": dataclasses.replace(full, move=MoveTuning(reposition_gain=1.0)),
+        "no unfounded tilt (every tilt o_t)": dataclasses.replace(
+            full, observation=dataclasses.replace(full.observation, max_offset_std=1.0)
+        ),
+    }
+
+
+def ablation(n: int = 40) -> None:
+    """Belief with each component off in turn, under ``--preset realistic``, on held-out draws.
+
+    The first ``n`` draws of the held-out set (:data:`HELD_OUT_SEED`, on which nothing was tuned),
+    each with its own seed. Prints one Markdown row per variant: successes, median T_s, and the
+    failures' reasons.
+    """
+    world = preset("realistic")
+    draws = random_displacements(HELD_OUT_SEED, n, PAPER_DR_RANGE_MM[0] * 1e-3, PAPER_DR_RANGE_MM[1] * 1e-3)
+    print(f"ablation: --preset realistic, the first {n} held-out draws (seed {HELD_OUT_SEED})")
+    print("| belief | rho | median T_s [s] | failures |")
+    print("|---|---|---|---|")
+    for name, strategy in _ablations().items():
+        ok, times, reasons = 0, [], []
+        for d in draws:
+            result = run_trial(TrialConfig(method="belief", dr=d.dr, theta=d.theta, seed=d.seed, strategy=strategy,
+                                           conditions=world.conditions, noise=world.noise))  # fmt: skip
+            if result.metrics.success:
+                ok += 1
+                times.append(result.metrics.search_time_s)
+            else:
+                reasons.append(result.reason.split(":")[0])
+        counts = {r: reasons.count(r) for r in sorted(set(reasons))}
+        failures = "; ".join(f"{k} ({v})" for k, v in counts.items()) or "-"
+        median = f"{np.median(times):.2f}" if times else "-"
+        print(f"| {name} | {ok}/{n} | {median} | {failures} |", flush=True)
+
+
 SECTIONS: dict[str, Callable[[], None]] = {
-    "push": push, "move": move, "likelihood": likelihood, "cost": cost, "shape-cost": shape_cost, "shape-likelihood": shape_likelihood, "loop": loop, "tilts": tilts,
+    "push": push, "move": move, "likelihood": likelihood, "cost": cost, "shape-cost": shape_cost, "shape-likelihood": shape_likelihood, "loop": loop, "tilts": tilts, "calibration": calibration, "ablation": ablation,
 }  # fmt: skip
 
 if __name__ == "__main__":
