@@ -34,6 +34,8 @@ __all__ = [
     "tilt_probability",
 ]
 
+#: The floor of a hypothesis's log-weight: exp(-700) is about 1e-304, near the smallest normal
+#: double, so that the weights stay finite; far below ``ObservationTuning.rule_out`` (-20) [-].
 _LOG_FLOOR = -700.0
 
 

@@ -30,13 +30,16 @@ import numpy as np
 
 from peg_search.strategies.spiral import SpiralConfig, SpiralSearch
 
-__all__ = ["CORE_MASS", "PITCH_FRACTION", "SweepPath", "credible_radius"]
+__all__ = ["CORE_MASS", "CORE_RADIUS_FRACTION", "PITCH_FRACTION", "SweepPath", "credible_radius"]
 
 #: The share of b the first spiral covers about its mode [-].
 CORE_MASS = 0.9
 #: The sweep's pitch as a share of the diametral clearance: the spiral's default 0.8 mm at the
 #: paper's 1 mm [-].
 PITCH_FRACTION = 0.8
+#: The spiral about b's mode comes first only where its radius is at most this share of the
+#: support's: then it costs at most a sixteenth of the whole sweep (the time grows with the area) [-].
+CORE_RADIUS_FRACTION = 0.25
 
 
 def credible_radius(points_xy: np.ndarray, weights: np.ndarray, centre_xy: np.ndarray, mass: float) -> float:
@@ -109,7 +112,7 @@ class SweepPath:
         if weights is not None:
             mode = points_xy_in_world[int(np.argmax(weights))]
             core = credible_radius(points_xy_in_world, weights, mode, CORE_MASS)
-            if 0.0 < core <= 0.25 * support:
+            if 0.0 < core <= CORE_RADIUS_FRACTION * support:
                 segments += self._spiral_from(here, mode, core, pitch, speed)
                 here = segments[-1].at(segments[-1].duration)[0]
         segments += self._spiral_from(here, np.asarray(start_xy_in_world, dtype=float), support, pitch, speed)
