@@ -6,6 +6,7 @@ import dataclasses
 import json
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -143,3 +144,53 @@ def test_the_backends_do_not_import_the_sweep_and_reading_results_needs_no_simul
     )
     light = subprocess.run([sys.executable, "-c", reader], capture_output=True, text=True, check=True)
     assert light.stdout.strip() == "[]"
+
+
+def _children(pid: int) -> set[int]:
+    """The processes whose parent is ``pid`` (Linux: /proc)."""
+    found = set()
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            found.add(int(stat.parent.name))
+    return found
+
+
+def _running(pids: set[int]) -> list[int]:
+    """Those of ``pids`` that still run (neither gone nor a zombie)."""
+    alive = []
+    for pid in pids:
+        try:
+            state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+        except OSError:
+            continue
+        if state != "Z":
+            alive.append(pid)
+    return alive
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_workers_end_when_their_sweep_is_killed(tmp_path):
+    """A sweep killed outright (SIGKILL: no pool shutdown) leaves no worker running on, orphaned."""
+    command = [sys.executable, "-m", "peg_search.cli.app", "sweep", "--methods", "spiral", "--radii", "1",
+               "--angles", "4", "--workers", "2", "--no-logs", "--out", str(tmp_path / "sweep")]  # fmt: skip
+    sweep = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 60.0
+        workers: set[int] = set()
+        while len(workers) < 2 and time.monotonic() < deadline:
+            time.sleep(0.2)
+            workers = _children(sweep.pid)
+        assert len(workers) >= 2, "the sweep's workers never started"
+        time.sleep(1.0)  # the workers are running trials
+    finally:
+        sweep.kill()
+        sweep.wait()
+    deadline = time.monotonic() + 10.0
+    while _running(workers) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    alive = _running(workers)
+    assert not alive, f"workers {alive} ran on after their sweep was killed"
