@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
+import signal
 import subprocess
 import sys
 import time
@@ -186,6 +188,7 @@ def test_workers_end_when_their_sweep_is_killed(tmp_path):
             workers = _children(sweep.pid)
         assert len(workers) >= 2, "the sweep's workers never started"
         time.sleep(1.0)  # the workers are running trials
+        assert sweep.poll() is None, "the sweep ended before it could be killed: the test proves nothing"
     finally:
         sweep.kill()
         sweep.wait()
@@ -193,4 +196,6 @@ def test_workers_end_when_their_sweep_is_killed(tmp_path):
     while _running(workers) and time.monotonic() < deadline:
         time.sleep(0.2)
     alive = _running(workers)
+    for pid in alive:  # leave none behind, whatever the outcome
+        os.kill(pid, signal.SIGKILL)
     assert not alive, f"workers {alive} ran on after their sweep was killed"

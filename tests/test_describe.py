@@ -59,6 +59,9 @@ def _stored(params):
          "iiwa14, round peg r = 10 mm, preset ideal; friction 0.8, solimp mujoco-default, model error 5 %, time limit 40 s"),
         (lambda: trial_config(method="spiral", strategy_options={"--spiral-mode": "linear", "--spiral-speed": 20}).to_dict(),
          "iiwa14, round peg r = 10 mm, preset ideal; spiral speed 20 mm/s, spiral mode linear"),
+        (lambda: trial_config(method="belief", peg_shape_name="square", peg_size="20",
+                              strategy_options={"--belief-yaw-std": 3}).to_dict(),
+         "iiwa14, square peg 20 mm, preset ideal; belief yaw std 3 deg"),
     ],
 )  # fmt: skip
 def test_the_conditions_line_says_robot_peg_preset_and_what_departs(make, line):

@@ -85,9 +85,10 @@ def test_the_gl_platform_is_egl_only_on_a_headless_linux(system, environ, chosen
 
 
 def test_a_spawned_worker_pins_the_kernels_before_numpy_loads():
+    """The local pool's initializer, as a spawned worker finds it: importing it loads no NumPy."""
     done = _fresh_python(
-        "import sys\nfrom peg_search.numeric import spawned_worker_setup\nspawned_worker_setup()\n"
-        "import os\nprint(os.environ.get('OPENBLAS_CORETYPE'), 'numpy' in sys.modules)"
+        "import os, sys\nfrom peg_search.worker_process import worker_setup\nworker_setup(os.getppid())\n"
+        "print(os.environ.get('OPENBLAS_CORETYPE'), 'numpy' in sys.modules)"
     )
     assert done.returncode == 0, done.stderr
     assert done.stdout.split() == [NUMERIC_ENVIRONMENT["OPENBLAS_CORETYPE"], "False"]

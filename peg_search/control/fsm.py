@@ -467,12 +467,17 @@ class InsertionFsm:
 
         The highest {P} of the last :data:`LOCAL_SURFACE_TICKS` Search ticks before the drop, where
         it differs from the surface the Approach found by more than
-        :data:`LOCAL_SURFACE_TOLERANCE` (a plate that is not level); else that surface.
+        :data:`LOCAL_SURFACE_TOLERANCE` plus the noise margin the drop's own threshold carries
+        (``noise_margin`` standard deviations of the settled heights: the highest of 15 noisy
+        heights lies some 1.7 of them above the plate); else that surface. Under noise the top
+        it takes is that much high, which the 1 mm between the FSM's depth margin and the truth's
+        covers up to a height noise of about 0.5 mm.
         """
         if not self._recent_heights:
             return self._z_contact
         local = max(self._recent_heights)
-        return local if abs(local - self._z_contact) > LOCAL_SURFACE_TOLERANCE else self._z_contact
+        tolerance = LOCAL_SURFACE_TOLERANCE + (self._drop_threshold - self.config.drop_depth)
+        return local if abs(local - self._z_contact) > tolerance else self._z_contact
 
     def _insert(self, time: float, kin: PegKinematics) -> Command:
         c = self.config

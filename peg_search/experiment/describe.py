@@ -19,7 +19,7 @@ from peg_search.control.dynamics import ControllerModel
 from peg_search.control.fsm import FsmConfig
 from peg_search.control.sensing import SensingConditions, SensorNoise
 from peg_search.experiment.conditions import PRESETS
-from peg_search.experiment.trial import strategy_parameters
+from peg_search.experiment.trial import flat_parameters
 from peg_search.sim.config import SOLIMP_SETS, SceneConfig, WorldConditions
 from peg_search.sim.robots import DEFAULT_ROBOT
 from peg_search.strategies import STRATEGIES
@@ -215,6 +215,6 @@ def _parts(params: Mapping[str, Any], varied: set[tuple[str, ...]]) -> tuple[lis
     for method, stored in _strategies(params).items():
         if method in STRATEGIES and isinstance(stored, dict):
             entry = STRATEGIES.entry(method, "method")
-            reference = strategy_parameters(entry.config({}))
+            reference = flat_parameters(entry.config({}))  # later fields too, at their defaults
             changes += (f"{method} {words}" for words in _changed(stored, reference, entry.config_type))
     return head, changes

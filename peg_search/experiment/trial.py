@@ -45,6 +45,7 @@ __all__ = [
     "TrialRunner",
     "check_strategy_for_scene",
     "fit_pitch_to_clearance",
+    "flat_parameters",
     "nominal_geometry",
     "robot_fsm",
     "robot_knowledge",
@@ -147,15 +148,15 @@ def strategy_parameters(config: Any) -> Any:
     """
     if not dataclasses.is_dataclass(config) or isinstance(config, type):
         return config
-    d, defaults = _flattened(config), _flattened(type(config)())
+    d, defaults = flat_parameters(config), flat_parameters(type(config)())
     for name in getattr(config, "later_fields", ()):
         if d[name] == defaults[name]:
             del d[name]
     return d
 
 
-def _flattened(config: Any) -> dict[str, Any]:
-    """``config`` as a dict, the records it names in ``flat_fields`` merged into it."""
+def flat_parameters(config: Any) -> dict[str, Any]:
+    """A strategy's config as a dict of every field, the records it names in ``flat_fields`` merged into it."""
     d = dataclasses.asdict(config)
     for name in getattr(config, "flat_fields", ()):
         record = d.pop(name)

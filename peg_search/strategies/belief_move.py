@@ -31,14 +31,15 @@ class MoveTuning:
         move_accel: Peak acceleration of a Move [m/s^2] ("The fastest Move that keeps the peg on
             its line").
         lead: The Move's command runs this far ahead of the stop point, for the friction lag of the
-            peg behind x_d [m] (mu F / k, about 1 mm: "Choosing the action").
+            peg behind x_d [m] (chosen above that lag, mu F / k, about 1 mm: "Choosing the action").
         stop_sigmas: A Move stops once the peg is past b's mode by this many of b's standard
             deviations along the line [-] (chosen; the same).
         dwell_time: Time at the stop before a Move counts as ending without a drop [s] (the same).
         reposition_gain: Round pegs: the peg goes back to the search start, before it pushes, when
             the likeliest push from there is likelier to tilt than the likeliest from where it is
             by at least this (a Move that missed can leave the peg where no push reaches what b
-            still holds); 1 never goes back [-] (tuned on the realistic preset; the same).
+            still holds); 1 never goes back [-] (chosen, for the realistic preset's misses; the
+            same).
         retilt_confidence: A polygonal peg only: after a tilt from where the peg is, the P(o_i) that
             suffices to Move (another tilt from there refits the same chord) [-]
             (``docs/shapes.md``).

@@ -54,8 +54,9 @@ class ObservationTuning:
             "The likelihoods against the simulation": 0.18 deg rms measured).
         offset_floor: Floor of the tilt line's offset standard deviation [m] (the same: 0.049 mm
             rms measured).
-        offset_bias: Measured chord offset minus the two-circle model's [m] (measured: -0.033 mm
-            mean over 16 displacements, "The likelihoods against the simulation").
+        offset_bias: Measured chord offset minus the two-circle model's [m] (measured with the 15 N
+            push at 1 mm clearance, "The observation models"; the later check over 16
+            displacements gave -0.033 mm mean, "The likelihoods against the simulation").
         outlier: Floor of the tilt line's Gaussian likelihood, for a fit gone wrong [-] (chosen: one
             fit costs at most log(1e-3) and cannot empty b alone).
         drop_fraction: rho / (R - r): the peg drops once its centre passes within this fraction of

@@ -47,7 +47,7 @@ class PushTuning:
         seat_time: Pressing at the centre before a push; the mean pose over its second half is the
             reference the tilt is measured from [s] (chosen; "The tilt detector").
         release_time: Rim force back to 0 while the roll and pitch stiffness rises, after a tilt [s]
-            (as the paper's tilt search releases).
+            (chosen; the release's shape is the paper's tilt search's, "The tilt detector").
         flat_release_time: The same after a push that did not tilt (the peg is still flat) [s].
         settle_time: Pressing at the centre after a push, before a Move [s].
         rotational_stiffness: K_p on roll and pitch during a push [N m/rad] ("Off the ideal world").

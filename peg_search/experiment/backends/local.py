@@ -3,15 +3,13 @@
 A worker process that dies is replaced: the trials that were in flight run again, each alone, so
 that a second death is its own; a trial that kills a worker twice is handed back as failed. A
 worker whose parent dies (killed, so that it could not shut its pool down) ends too, instead of
-running on, orphaned, with nothing to hand its trials to.
+running on, orphaned, with nothing to hand its trials to (:mod:`peg_search.worker_process`).
 """
 
 from __future__ import annotations
 
 import os
-import sys
 import threading
-import time
 from collections.abc import Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -20,32 +18,12 @@ from multiprocessing import get_all_start_methods, get_context
 
 from peg_search.experiment.backends.base import Backend, StoreOutput
 from peg_search.experiment.worker import SweepTask, TaskOutput, error_row, run_task
-from peg_search.numeric import spawned_worker_setup
+from peg_search.worker_process import worker_setup
 
 __all__ = ["LocalBackend"]
 
 #: Deaths of a worker process running one trial after which the trial is stored as failed [-].
 MAX_CRASHES = 2
-#: How often a worker looks whether its parent still lives [s].
-PARENT_POLL = 1.0
-
-
-def _worker_setup(parent_pid: int) -> None:
-    """A worker's initializer: the numeric environment, and an end of its own once its parent is gone.
-
-    The parent is the process that made the pool; once it has died the worker's parent id changes
-    (to init's, or a subreaper's), which a daemon thread checks every :data:`PARENT_POLL` seconds.
-    """
-    spawned_worker_setup()
-    threading.Thread(target=_exit_with_parent, args=(parent_pid,), daemon=True).start()
-
-
-def _exit_with_parent(parent_pid: int) -> None:
-    """Poll the parent id; leave the process at once (no cleanup: nothing is its to clean) when it changed."""
-    while os.getppid() == parent_pid:
-        time.sleep(PARENT_POLL)
-    sys.stderr.write("peg-search worker: its sweep's process is gone; stopping\n")
-    os._exit(1)
 
 
 @dataclass(frozen=True)
@@ -96,7 +74,7 @@ def _run_pool(
     pool = ProcessPoolExecutor(
         max_workers=min(workers, len(tasks)),
         mp_context=context,
-        initializer=_worker_setup,
+        initializer=worker_setup,
         initargs=(os.getpid(),),
     )
     with pool:
