@@ -11,7 +11,8 @@ tick), shape-cost and shape-likelihood (the same two on the square and rectangul
 (the trial loop against bare ``mj_step``), tilts (what a confirmed tilt looks like, ideal and
 under the realistic preset), calibration (how often b's credible regions hold the truth, and
 the tilt line's z-scores, on a calibration set of draws of its own), ablation (each component off
-in turn, under the realistic preset, on held-out draws). The full sweeps of ``docs/belief.md`` are
+in turn, under the realistic preset, on held-out draws), push-order (the greedy push order against a
+one-step lookahead, on the geometric model). The full sweeps of ``docs/belief.md`` are
 ``peg-search sweep`` commands; they are not repeated here. The trials are
 :class:`peg_search.experiment.trial.TrialRunner` with default settings unless the line says
 otherwise; the truth (the hole's position) is read only here, to score what the strategy did.
@@ -520,8 +521,57 @@ def ablation(n: int = 40) -> None:
         print(f"| {name} | {ok}/{n} | {median} | {failures} |", flush=True)
 
 
+def push_order(n: int = 1000) -> None:
+    """Pushes to the first tilt on the geometric model: the greedy order against a one-step lookahead.
+
+    No simulation: the true hole is drawn uniformly on the grid cells of the paper's annulus, a
+    push tilts where its rim point lies past the chord by more than s_0, and b is updated with
+    the push model's o_s likelihood as the strategy does. Greedy pushes at the largest
+    P(o_t | b, phi); the lookahead at the largest P(o_t now) + P(o_s now) max P(o_t next | o_s).
+    """
+    from peg_search.strategies.belief_model import GridBelief
+
+    c = BeliefConfig()
+    margin, width = c.observation.tilt_margin, c.observation.tilt_width
+    angles = c.first_angle + 2.0 * math.pi * np.arange(c.n_angles) / c.n_angles
+    b0 = GridBelief(np.zeros(2), R_HOLE - R_PEG, R_HOLE + R_PEG, c.grid_step, c.observation.refine_step)
+    points = b0.points_xy_in_world
+    d = np.hypot(points[:, 0], points[:, 1])
+    past = (
+        R_PEG * (points / d[:, None]) @ np.stack([np.cos(angles), np.sin(angles)])
+        - chord_offset(d, R_PEG, R_HOLE)[:, None]
+    )
+    z = np.clip((past - margin) / (width + c.grid_step), -50.0, 50.0)
+    p_tilt = c.lapse + (1.0 - 2.0 * c.lapse) / (1.0 + np.exp(-z))  # (cells, angles), blurred as on the grid
+    lo, hi = PAPER_DR_RANGE_MM[0] * 1e-3, PAPER_DR_RANGE_MM[1] * 1e-3
+    truths = np.random.default_rng(0).choice(np.flatnonzero((d > lo) & (d < hi)), n)
+
+    def pushes(lookahead: bool, h: int) -> int:
+        w = np.full(len(points), 1.0 / len(points))
+        for k in range(1, c.max_probes + 1):
+            p = w @ p_tilt
+            if k == 1:
+                i = 0  # b_0 is uniform in direction
+            elif lookahead:
+                after = w[:, None] * (1.0 - p_tilt)  # b after o_s at each angle, unnormalised
+                following = (after.T @ p_tilt) / after.sum(axis=0)[:, None]
+                i = int(np.argmax(p + (1.0 - p) * following.max(axis=1)))
+            else:
+                i = int(np.argmax(p))
+            if past[h, i] > margin:
+                return k
+            w = w * (1.0 - p_tilt[:, i])
+            w /= w.sum()
+        return c.max_probes + 1
+
+    for name, lookahead in (("greedy", False), ("one-step lookahead", True)):
+        counts = np.array([pushes(lookahead, h) for h in truths])
+        print(f"push-order: {name}: {n} holes, pushes to the first tilt mean {counts.mean():.2f}, 90th "
+              f"percentile {np.percentile(counts, 90):.0f}, most {counts.max()}")  # fmt: skip
+
+
 SECTIONS: dict[str, Callable[[], None]] = {
-    "push": push, "move": move, "likelihood": likelihood, "cost": cost, "shape-cost": shape_cost, "shape-likelihood": shape_likelihood, "loop": loop, "tilts": tilts, "calibration": calibration, "ablation": ablation,
+    "push": push, "move": move, "likelihood": likelihood, "cost": cost, "shape-cost": shape_cost, "shape-likelihood": shape_likelihood, "loop": loop, "tilts": tilts, "calibration": calibration, "ablation": ablation, "push-order": push_order,
 }  # fmt: skip
 
 if __name__ == "__main__":
