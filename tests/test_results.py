@@ -71,11 +71,9 @@ STORES = (
     PinnedStore("belief-results", {"methods": "belief"}, (("belief", 0, 5), ("belief", 7, 44))),
     PinnedStore("results/spiral", {"methods": "spiral"}, (("spiral", 0, 12), ("spiral", 6, 40))),
     PinnedStore("results/panda-tilt", {"methods": "tilt", "robot": "panda"}, (("tilt", 2, 17),)),
-    # On the earlier grid, stored before the kernels were pinned, on a machine whose kernel was not
-    # recorded.
     PinnedStore(
         "shapes/square-spiral",
-        {"methods": "spiral", "peg_shape_name": "square", "peg_size": "20", "grid": "paper-endpoint"},
+        {"methods": "spiral", "peg_shape_name": "square", "peg_size": "20"},
         (("spiral", 0, 17),),
     ),
     # Rows that record their fingerprint (stored since it exists).
