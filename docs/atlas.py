@@ -125,7 +125,7 @@ AXES = (
         "x the identified iiwa 14's",
         "0",
         {
-            "tilt": ("tilt-joint-friction",),
+            "tilt": ("z-tilt-joint-friction", "tilt-joint-friction"),
             "belief": ("y-belief-joint-friction", "r-belief-joint-friction", "x-belief-joint-friction"),
             "spiral": ("s12-spiral-joint-friction",),
         },
@@ -136,7 +136,7 @@ AXES = (
         "deg",
         "0",
         {
-            "tilt": ("tilt-hole-tilt",),
+            "tilt": ("z-tilt-hole-tilt", "tilt-hole-tilt"),
             "belief": ("z-belief-hole-tilt", "y-belief-hole-tilt", "r-belief-hole-tilt", "x-belief-hole-tilt"),
             "spiral": ("s12-spiral-hole-tilt",),
         },
