@@ -137,7 +137,12 @@ AXES = (
         "0",
         {
             "tilt": ("z-tilt-hole-tilt", "tilt-hole-tilt"),
-            "belief": ("z-belief-hole-tilt", "y-belief-hole-tilt", "r-belief-hole-tilt", "x-belief-hole-tilt"),
+            "belief": (
+                "z-belief-hole-tilt",
+                "y-belief-hole-tilt",
+                "r-belief-hole-tilt",
+                "x-belief-hole-tilt",
+            ),
             "spiral": ("s12-spiral-hole-tilt",),
         },
         "The spiral's rows ran under MuJoCo 4.2.0.",
