@@ -68,7 +68,7 @@ AXES = (
         "1",
         {
             "tilt": ("tilt-clearance",),
-            "belief": ("r-belief-clearance", "x-belief-clearance"),
+            "belief": ("z-belief-clearance", "r-belief-clearance", "x-belief-clearance"),
             "spiral": ("spiral-clearance",),
         },
         "The spiral's pitch is 0.8 of the clearance.",
@@ -139,6 +139,7 @@ AXES = (
             "tilt": ("z-tilt-hole-tilt", "tilt-hole-tilt"),
             "belief": (
                 "z-belief-hole-tilt",
+                "z-belief-hole-tilt-low",
                 "y-belief-hole-tilt",
                 "r-belief-hole-tilt",
                 "x-belief-hole-tilt",
@@ -192,7 +193,7 @@ AXES = (
         "0",
         {
             "tilt": ("v2-q-noise",),
-            "belief": ("r-belief-q-noise", "x-belief-q-noise"),
+            "belief": ("z-belief-q-noise", "r-belief-q-noise", "x-belief-q-noise"),
             "spiral": ("s12-spiral-q-noise",),
         },
     ),
@@ -214,7 +215,7 @@ AXES = (
         "0",
         {
             "tilt": ("v2-tau-noise",),
-            "belief": ("r-belief-tau-noise", "x-belief-tau-noise"),
+            "belief": ("z-belief-tau-noise", "r-belief-tau-noise", "x-belief-tau-noise"),
             "spiral": ("s12-spiral-tau-noise",),
         },
     ),
