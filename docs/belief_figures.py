@@ -33,12 +33,17 @@ import numpy as np
 from peg_search.control.dynamics import ControllerModel
 from peg_search.experiment.bench import run_benchmark
 from peg_search.experiment.conditions import Conditions, preset
-from peg_search.experiment.displacements import random_displacements
+from peg_search.experiment.displacements import Displacement, random_displacements
 from peg_search.experiment.sweep import PAPER_DR_RANGE_MM
 from peg_search.experiment.trial import TrialConfig, TrialRunner, run_trial
 from peg_search.sim.config import SceneConfig, WorldConditions
 from peg_search.strategies import BeliefConfig, BeliefSearch
-from peg_search.strategies.belief_model import MoveObservation, PushObservation, chord_offset
+from peg_search.strategies.belief_model import (
+    MoveObservation,
+    PushObservation,
+    chord_offset,
+    tilt_probability,
+)
 from peg_search.strategies.belief_move import MoveTuning
 from peg_search.strategies.polygon_model import PolygonPushObservation, support_chord
 from peg_search.strategies.tilt_detector import PushTuning
@@ -355,6 +360,11 @@ CALIBRATION_SEED = 7
 LEVELS = (0.5, 0.9)
 
 
+def _annulus_draws(seed: int, n: int) -> list[Displacement]:
+    """The first ``n`` draws of ``--grid random --grid-seed SEED`` over the paper's annulus."""
+    return random_displacements(seed, n, PAPER_DR_RANGE_MM[0] * 1e-3, PAPER_DR_RANGE_MM[1] * 1e-3)
+
+
 def _truth_rank(belief: Any, hole_xy: np.ndarray) -> float:
     """u: b's mass on the cells likelier than the truth's (the truth's highest-density level) [-].
 
@@ -411,9 +421,7 @@ def calibration(n: int = 40) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    draws = random_displacements(
-        CALIBRATION_SEED, n, PAPER_DR_RANGE_MM[0] * 1e-3, PAPER_DR_RANGE_MM[1] * 1e-3
-    )
+    draws = _annulus_draws(CALIBRATION_SEED, n)
     ideal = preset("ideal")
     worlds = {
         "ideal": (ideal.conditions, ideal.noise),
@@ -501,7 +509,7 @@ def ablation(n: int = 40) -> None:
     failures' reasons.
     """
     world = preset("realistic")
-    draws = random_displacements(HELD_OUT_SEED, n, PAPER_DR_RANGE_MM[0] * 1e-3, PAPER_DR_RANGE_MM[1] * 1e-3)
+    draws = _annulus_draws(HELD_OUT_SEED, n)
     print(f"ablation: --preset realistic, the first {n} held-out draws (seed {HELD_OUT_SEED})")
     print("| belief | rho | median T_s [s] | failures |")
     print("|---|---|---|---|")
@@ -537,12 +545,15 @@ def push_order(n: int = 1000) -> None:
     b0 = GridBelief(np.zeros(2), R_HOLE - R_PEG, R_HOLE + R_PEG, c.grid_step, c.observation.refine_step)
     points = b0.points_xy_in_world
     d = np.hypot(points[:, 0], points[:, 1])
-    past = (
-        R_PEG * (points / d[:, None]) @ np.stack([np.cos(angles), np.sin(angles)])
-        - chord_offset(d, R_PEG, R_HOLE)[:, None]
-    )
-    z = np.clip((past - margin) / (width + c.grid_step), -50.0, 50.0)
-    p_tilt = c.lapse + (1.0 - 2.0 * c.lapse) / (1.0 + np.exp(-z))  # (cells, angles), blurred as on the grid
+
+    def per_angle(width: float, lapse: float) -> np.ndarray:
+        """The push model's P(o_t) of every cell at every candidate angle, shape (cells, angles)."""
+        return np.stack(
+            [tilt_probability(points, a, R_PEG, R_HOLE, margin, width, lapse) for a in angles], axis=1
+        )
+
+    p_tilt = per_angle(width + c.grid_step, c.lapse)  # blurred by the cell, as on the grid
+    tilts = per_angle(width, 0.0) > 0.5  # the truth: a tilt exactly where s > s_0
     lo, hi = PAPER_DR_RANGE_MM[0] * 1e-3, PAPER_DR_RANGE_MM[1] * 1e-3
     truths = np.random.default_rng(0).choice(np.flatnonzero((d > lo) & (d < hi)), n)
 
@@ -558,7 +569,7 @@ def push_order(n: int = 1000) -> None:
                 i = int(np.argmax(p + (1.0 - p) * following.max(axis=1)))
             else:
                 i = int(np.argmax(p))
-            if past[h, i] > margin:
+            if tilts[h, i]:
                 return k
             w = w * (1.0 - p_tilt[:, i])
             w /= w.sum()
